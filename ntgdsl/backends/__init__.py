@@ -1,0 +1,74 @@
+"""QP backends behind one registry.
+
+Names: ``osqp``, ``piqp`` (native APIs, set up once per mission),
+``qpsolvers:<solver>`` (any sparse solver qpsolvers finds installed),
+``cvxpy`` / ``cvxpy:<SOLVER>`` (the QP stated in CVXPY).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+from ntgdsl.backends.base import QPBackend
+from ntgdsl.errors import UnknownBackend
+
+NATIVE = ("osqp", "piqp")
+
+
+def _has(module: str) -> bool:
+    return importlib.util.find_spec(module) is not None
+
+
+def available_backends() -> list[str]:
+    """Every backend name usable on this machine, native first."""
+    from ntgdsl.backends import cvxpy_, qpsolvers_
+
+    names = [n for n in NATIVE if _has(n)]
+    names += [f"qpsolvers:{s}" for s in qpsolvers_.installed()]
+    if _has("cvxpy"):
+        names.append("cvxpy")
+        names += [f"cvxpy:{s}" for s in cvxpy_.installed() if s in ("CLARABEL", "OSQP", "PIQP", "SCS", "ECOS", "PROXQP", "HIGHS")]
+    return names
+
+
+def known_backend_syntax(name: str) -> str | None:
+    """None if ``name`` is an installed backend, else an error message naming the installed ones."""
+    if name in NATIVE and _has(name):
+        return None
+    family, _, solver = name.partition(":")
+    if family in ("qpsolvers", "cvxpy") and (solver or family == "cvxpy"):
+        if name in available_backends():
+            return None
+    return f"unknown or not installed backend '{name}' (installed: {', '.join(available_backends())})"
+
+
+def make_backend(name: str, tolerance: float = 1e-6, time_limit: float | None = None) -> QPBackend:
+    """Instantiate a backend by name.
+
+    Raises
+    ------
+    UnknownBackend
+        Naming the installed backends.
+    """
+    msg = known_backend_syntax(name)
+    if msg:
+        raise UnknownBackend(msg)
+    family, _, solver = name.partition(":")
+    if family == "osqp":
+        from ntgdsl.backends.osqp_ import OsqpBackend
+
+        return OsqpBackend(tolerance, time_limit)
+    if family == "piqp":
+        from ntgdsl.backends.piqp_ import PiqpBackend
+
+        return PiqpBackend(tolerance, time_limit)
+    if family == "qpsolvers":
+        from ntgdsl.backends.qpsolvers_ import QpsolversBackend
+
+        return QpsolversBackend(solver, tolerance, time_limit)
+    from ntgdsl.backends.cvxpy_ import CvxpyBackend
+
+    return CvxpyBackend(solver, tolerance, time_limit)
+
+
+__all__ = ["NATIVE", "QPBackend", "available_backends", "known_backend_syntax", "make_backend"]

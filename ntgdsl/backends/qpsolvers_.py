@@ -1,0 +1,80 @@
+"""Any solver installed for qpsolvers (``qpsolvers:<name>``); a fresh solver every call."""
+
+from __future__ import annotations
+
+import time
+from typing import ClassVar
+
+import numpy as np
+
+from ntgdsl.backends.base import QPBackend
+from ntgdsl.errors import BackendError
+from ntgdsl.qp import QP, QPResult, QPStatus
+
+
+def installed() -> list[str]:
+    """Sparse-capable solvers qpsolvers can use here."""
+    try:
+        import qpsolvers
+    except ImportError:
+        return []
+    return sorted(set(qpsolvers.available_solvers) & set(qpsolvers.sparse_solvers))
+
+
+class QpsolversBackend(QPBackend):
+    """qpsolvers' unified ``solve_problem``: breadth, cold solves (no factorization reuse)."""
+
+    name: ClassVar[str] = "qpsolvers"
+
+    def __init__(self, solver: str, tolerance: float = 1e-6, time_limit: float | None = None) -> None:
+        super().__init__(tolerance, time_limit)
+        self.solver = solver
+
+    def _setup(self, qp: QP) -> None:
+        pass
+
+    def _options(self) -> dict:
+        t = self.tolerance
+        return {
+            "osqp": dict(eps_abs=t, eps_rel=t, max_iter=20000, polishing=True),
+            "piqp": dict(eps_abs=t, eps_rel=t),
+            "clarabel": dict(tol_gap_abs=t, tol_gap_rel=t, tol_feas=t),
+            "proxqp": dict(eps_abs=t, eps_rel=0.0),
+            "scs": dict(eps_abs=t, eps_rel=t),
+            "highs": {},
+        }.get(self.solver, {})
+
+    def _solve(self, qp: QP, fresh: bool, x0: np.ndarray | None, y0: np.ndarray | None) -> QPResult:
+        import qpsolvers
+
+        t0 = time.perf_counter()
+        eq = qp.l == qp.u
+        lo = (~eq) & np.isfinite(qp.l)
+        hi = (~eq) & np.isfinite(qp.u)
+        import scipy.sparse as sp
+
+        G = sp.vstack([qp.A[hi], -qp.A[lo]], format="csc")
+        h = np.concatenate([qp.u[hi], -qp.l[lo]])
+        prob = qpsolvers.Problem(qp.P_full(), qp.q, G if G.shape[0] else None, h if G.shape[0] else None,
+                                 qp.A[eq].tocsc() if eq.any() else None, qp.l[eq] if eq.any() else None,
+                                 qp.lb, qp.ub)
+        setup = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        try:
+            sol = qpsolvers.solve_problem(prob, solver=self.solver, initvals=x0, verbose=False, **self._options())
+        except Exception as e:
+            raise BackendError(f"qpsolvers:{self.solver} failed: {e}") from e
+        wall = time.perf_counter() - t1
+        if not sol.found or sol.x is None:
+            return QPResult(QPStatus.FAILED, None, setup_time=setup, solve_time=wall, raw_status="not found")
+        y = np.zeros(qp.m)
+        if sol.y is not None and eq.any():
+            y[eq] = sol.y
+        if sol.z is not None and G.shape[0]:
+            nh = int(hi.sum())
+            y[hi] += sol.z[:nh]
+            y[lo] -= sol.z[nh:]
+        info = sol.extras.get("info") if isinstance(sol.extras, dict) else None
+        iters = int(getattr(info, "iter", 0) or 0) if info is not None else 0
+        return QPResult(QPStatus.SOLVED, np.asarray(sol.x), y, sol.z_box, iterations=iters, setup_time=setup,
+                        solve_time=wall, raw_status="found")

@@ -1,0 +1,67 @@
+"""Single integrator x' = u: the paper's eq. (14)-(15) model."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from ntgdsl.dynamics.base import FlatModel, LinearRows, SegmentColumns
+
+if TYPE_CHECKING:
+    from ntgdsl.bspline import SplineBasis
+    from ntgdsl.mission import Robot
+
+
+class SingleIntegrator(FlatModel):
+    """Planar single integrator, dx/dt = u_x, dy/dt = u_y, with |u_x| <= ux, |u_y| <= uy [m/s].
+
+    The flat output is the position itself. In rescaled time the input bound is
+    |z'(tau)| <= u_max T, linear in the coefficients and the duration; it is imposed
+    on the control points of z' (a B-spline of order k-1), so by the convex-hull
+    property it holds at *every* tau, not only at samples.
+    """
+
+    name: ClassVar[str] = "single_integrator"
+
+    @classmethod
+    def validate(cls, robot: Robot) -> list[tuple[str, str]]:
+        if robot.max_input is None:
+            return [("max_input", "required for single_integrator: [ux, uy] [m/s]")]
+        return [
+            (f"max_input[{i}]", f"must be > 0 [m/s], got {v}") for i, v in enumerate(robot.max_input) if v <= 0
+        ]
+
+    @classmethod
+    def speed_bound(cls, robot: Robot) -> float:
+        assert robot.max_input is not None
+        return math.hypot(*robot.max_input)
+
+    @classmethod
+    def min_travel_time(cls, robot: Robot, delta: np.ndarray, slack: float) -> float:
+        assert robot.max_input is not None
+        per_axis = max(max(abs(d) - slack, 0.0) / u for d, u in zip(delta, robot.max_input))
+        euclid = max(float(np.hypot(*delta)) - slack, 0.0) / cls.speed_bound(robot)
+        return max(per_axis, euclid)
+
+    @classmethod
+    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows) -> None:
+        assert robot.max_input is not None
+        D = basis.derivative_control_map(1).tocoo()  # (p-1, p): control points of z'
+        n = D.shape[0]
+        tau = basis.derivative_greville(1)
+        for axis, (c, umax) in enumerate(zip((cols.x, cols.y), robot.max_input)):
+            # d_i - umax T <= 0  and  d_i + umax T >= 0
+            for sign, lo, hi in ((-1.0, -np.inf, 0.0), (1.0, 0.0, np.inf)):
+                r = np.concatenate([D.row, np.arange(n)])
+                cc = np.concatenate([c[D.col], np.full(n, cols.T)])
+                v = np.concatenate([D.data, np.full(n, sign * umax)])
+                rows.add(r, cc, v, np.full(n, lo), np.full(n, hi), f"input_{'xy'[axis]}_{'max' if sign < 0 else 'min'}", tau)
+
+    @classmethod
+    def state(cls, robot: Robot, basis: SplineBasis, cx: np.ndarray, cy: np.ndarray, T: float,
+              tau: np.ndarray) -> dict[str, np.ndarray]:
+        B0 = basis.collocation(tau, 0)
+        B1 = basis.collocation(tau, 1)
+        return {"x": B0 @ cx, "y": B0 @ cy, "vx": (B1 @ cx) / T, "vy": (B1 @ cy) / T}

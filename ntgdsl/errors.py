@@ -1,0 +1,80 @@
+"""Exception tree of ntg.
+
+Every error a user can cause derives from :class:`NtgError`; the CLI maps
+:class:`MissionError` and :class:`TemporalInconsistency` to exit code 2 and
+prints them without a traceback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class NtgError(Exception):
+    """Base class of every error raised by ntg on purpose."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One problem found in a mission.
+
+    Parameters
+    ----------
+    path
+        TOML key path of the offending value, e.g. ``robots[1].activities[0].target``;
+        empty for a problem of the whole file.
+    message
+        What is wrong, with the bad value and the valid choices.
+    """
+
+    path: str
+    message: str
+
+    def render(self, source: str) -> str:
+        """Return ``source: path: message`` (the path part omitted when empty)."""
+        return f"{source}: {self.path}: {self.message}" if self.path else f"{source}: {self.message}"
+
+
+class MissionError(NtgError, ValueError):
+    """A mission file or model is invalid; carries every problem found.
+
+    Parameters
+    ----------
+    source
+        File name (or ``<string>``) the mission came from.
+    problems
+        All problems found, in file order.
+    """
+
+    def __init__(self, source: str, problems: list[Problem]) -> None:
+        self.source = source
+        self.problems = list(problems)
+        super().__init__("\n".join(p.render(source) for p in self.problems))
+
+
+class TemporalInconsistency(NtgError, ValueError):
+    """The timing statements of a mission contradict each other.
+
+    Parameters
+    ----------
+    source
+        File name the mission came from.
+    cycle
+        The mission statements on a negative cycle of the temporal network,
+        in cycle order; together they cannot hold.
+    """
+
+    def __init__(self, source: str, cycle: list[str]) -> None:
+        self.source = source
+        self.cycle = list(cycle)
+        super().__init__(
+            f"{source}: inconsistent timing, these statements cannot all hold: " + "; ".join(self.cycle)
+        )
+
+
+class BackendError(NtgError):
+    """A QP backend is unknown, not installed, or failed in a way it could not report as a status."""
+
+
+class UnknownBackend(BackendError, ValueError):
+    """The backend name is not one of the installed backends."""

@@ -1,0 +1,368 @@
+r"""Trust-region sequential convex programming (SQP with an l1 penalty).
+
+At iterate v, with the penalty weight mu and trust radius Delta, one QP in the
+step d and slacks s >= 0:
+
+.. math::
+
+    \min_{d, s}\; \nabla J^T d + \tfrac12 d^T (\nabla^2 J + \textstyle\sum_i \lambda_i \nabla^2 c_i) d + \mu \mathbf 1^T s
+    \quad\text{s.t.}\quad l - A v \le A d \le u - A v,\;
+    c(v) + \nabla c(v) d \le s,\; |d_j| \le \Delta\, \sigma_j
+
+(``sum_i lambda_i`` only over convex rows, with the previous QP's multipliers;
+sigma_j is 1 [m] for coefficients and 1/v_ref [s] for durations). Linear rows are
+exact and hard: the start is projected onto them once and every step keeps them.
+Slacks make every QP feasible. Nonlinear rows enter when they may become active
+(value above minus a screening distance) or were violated at a rejected trial.
+
+Step acceptance by the ratio of actual to predicted decrease of the merit
+``phi(v) = J(v) + mu * sum max(0, c_i(v))`` (all rows, not only screened ones);
+trust radius and penalty updates follow TrajOpt (Schulman et al. 2014) and
+SCvx (Mao et al. 2018).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+import scipy.sparse as sp
+
+from ntgdsl.backends.base import QPBackend
+from ntgdsl.errors import BackendError
+from ntgdsl.qp import QP, QPStatus
+from ntgdsl.terms.base import Term
+from ntgdsl.transcription import Transcription
+
+log = logging.getLogger(__name__)
+
+
+class Status(Enum):
+    """How an SQP solve ended (values are the JSON spellings)."""
+
+    CONVERGED = "converged"
+    INFEASIBLE = "infeasible"
+    ITERATION_LIMIT = "iteration_limit"
+    BACKEND_ERROR = "backend_error"
+
+    @property
+    def message(self) -> str:
+        """Human sentence."""
+        return {
+            "converged": "converged to a feasible local optimum",
+            "infeasible": "no feasible trajectory found (locally infeasible)",
+            "iteration_limit": "stopped at the iteration or time limit",
+            "backend_error": "the QP backend failed",
+        }[self.value]
+
+
+@dataclass(frozen=True)
+class Iteration:
+    """One SQP iteration (units: cost as the mission's, violation [m], times [s])."""
+
+    k: int
+    cost: float
+    violation: float
+    merit: float
+    penalty: float
+    trust_radius: float
+    step: float
+    predicted: float
+    actual: float
+    ratio: float
+    accepted: bool
+    qp_status: str
+    qp_iterations: int
+    qp_time: float
+    build_time: float
+    rows: int
+
+
+@dataclass
+class SqpResult:
+    """Outcome of :func:`solve_nlp`."""
+
+    status: Status
+    v: np.ndarray
+    cost: float
+    violation: float
+    history: list[Iteration]
+    violations: list[str]
+    backend: str
+    solve_time: float
+    build_time: float = 0.0
+    qp_time: float = 0.0
+    qp_iterations: int = 0
+    setups: int = 0
+    message: str = ""
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def iterations(self) -> int:
+        """Number of SQP iterations (QPs solved)."""
+        return len(self.history)
+
+
+@dataclass
+class _Rows:
+    """Screened nonlinear rows at one iterate."""
+
+    J: sp.csr_matrix
+    c: np.ndarray
+    parts: list[tuple[Term, np.ndarray]]  # (term, ids) in row order
+
+
+class Sqp:
+    """The trust-region SQP for one transcribed mission and one backend."""
+
+    mu_max = 1e7
+    eta_accept = 0.1
+    eta_good = 0.75
+    eps_prox = 1e-6
+
+    def __init__(self, tr: Transcription, backend: QPBackend) -> None:
+        self.tr = tr
+        self.backend = backend
+        s = tr.mission.solver
+        self.settings = s
+        L = tr.layout
+        v_ref = float(np.mean(tr.speed)) if len(tr.speed) else 1.0
+        self.scale = np.ones(L.n)
+        self.scale[L.T_slice] = 1.0 / max(v_ref, 1e-6) * 2.0
+        self.sticky: dict[int, set[int]] = {i: set() for i in range(len(tr.terms))}
+        self.duals: dict[int, dict[int, float]] = {i: {} for i in range(len(tr.terms))}
+        self.screen = max(tr.mission.mission.separation, 5.0)
+
+    # --------------------------------------------------------------- evaluation
+    def violation_terms(self, v: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(ids, values) of every nonlinear row of every term."""
+        return [t.values(v) for t in self.tr.terms]
+
+    def merit(self, v: np.ndarray, mu: float) -> tuple[float, float, float, list]:
+        """(merit, cost, l1 violation, per-term values) at v."""
+        J = self.tr.cost(v)
+        vals = self.violation_terms(v)
+        V = sum(float(np.maximum(c, 0).sum()) for _, c in vals) + self.tr.linear_violation(v)
+        return J + mu * V, J, V, vals
+
+    def max_violation(self, vals: list) -> float:
+        """Largest single-row violation [m]."""
+        return max([float(np.max(c, initial=0.0)) for _, c in vals] + [0.0])
+
+    def _rows(self, v: np.ndarray, vals: list) -> _Rows:
+        rows, cols, data, cs, parts = [], [], [], [], []
+        off = 0
+        for ti, (term, (ids, c)) in enumerate(zip(self.tr.terms, vals)):
+            keep = c > -self.screen
+            sel = ids[keep]
+            if self.sticky[ti]:
+                sel = np.union1d(sel, np.fromiter(self.sticky[ti], int))
+                sel = sel[np.isin(sel, ids)]  # rows past a shorter horizon disappear
+            if not len(sel):
+                continue
+            lin = term.linearize(v, sel)
+            rows.append(lin.row + off)
+            cols.append(lin.col)
+            data.append(lin.val)
+            cs.append(lin.value)
+            parts.append((term, sel))
+            off += len(sel)
+        n = self.tr.layout.n
+        if not parts:
+            return _Rows(sp.csr_matrix((0, n)), np.zeros(0), [])
+        J = sp.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(off, n))
+        return _Rows(J, np.concatenate(cs), parts)
+
+    def _qp(self, v: np.ndarray, mu: float, radius: float, rows: _Rows) -> tuple[QP, float, np.ndarray]:
+        tr = self.tr
+        n, ns = tr.layout.n, rows.J.shape[0]
+        J0, g, H = tr.cost_derivatives(v)
+        H = H.tocoo()
+        hr, hc, hv = [H.row], [H.col], [H.data]
+        hr.append(np.arange(n)); hc.append(np.arange(n)); hv.append(np.full(n, self.eps_prox))
+        off = 0
+        for term, ids in rows.parts:
+            if term.convex:
+                ti = self.tr.terms.index(term)
+                w = np.array([self.duals[ti].get(int(i), 0.0) for i in ids])
+                h = term.hessian(v, ids, w)
+                if h is not None:
+                    hr.append(h[0]); hc.append(h[1]); hv.append(h[2])
+            off += len(ids)
+        P = sp.csc_matrix((np.concatenate(hv), (np.concatenate(hr), np.concatenate(hc))), shape=(n + ns, n + ns))
+        P.sum_duplicates()
+        P = sp.triu(P, format="csc")
+        P.sort_indices()
+        q = np.concatenate([g, np.full(ns, mu)])
+        Av = tr.A @ v
+        A = sp.bmat([[tr.A, None], [rows.J, -sp.identity(ns)]], format="csc") if ns else tr.A.tocsc()
+        A.sort_indices()
+        l = np.concatenate([tr.lower - Av, np.full(ns, -np.inf)])
+        u = np.concatenate([tr.upper - Av, -rows.c])
+        box = radius * self.scale
+        lb = np.concatenate([-box, np.zeros(ns)])
+        ub = np.concatenate([box, np.full(ns, np.inf)])
+        return QP(P, q, A, l, u, lb, ub), J0, g
+
+    # --------------------------------------------------------------- projection
+    def project(self, v0: np.ndarray) -> np.ndarray:
+        """Closest point to v0 satisfying the linear rows (one QP), if v0 does not already."""
+        tr = self.tr
+        if tr.linear_violation(v0) <= 1e-9:
+            return v0
+        from ntgdsl.backends import make_backend
+
+        n = tr.layout.n
+        b = make_backend(self.backend.__class__.name if not hasattr(self.backend, "solver") else "piqp",
+                         self.settings.qp_tolerance)
+        Av = tr.A @ v0
+        qp = QP(sp.identity(n, format="csc"), np.zeros(n), tr.A.tocsc(), tr.lower - Av, tr.upper - Av,
+                np.full(n, -np.inf), np.full(n, np.inf))
+        res = b.solve(qp)
+        if res.x is None:
+            raise BackendError(f"projection of the initial guess onto the linear constraints failed: {res.status.value}")
+        log.info("initial guess projected onto the linear constraints (moved %.3g)", np.abs(res.x).max())
+        return v0 + res.x
+
+    # --------------------------------------------------------------- main loop
+    def solve(self, v0: np.ndarray) -> SqpResult:
+        """Run the SQP from v0."""
+        s = self.settings
+        t_start = time.perf_counter()
+        name = getattr(self.backend, "label", self.backend.name)
+        history: list[Iteration] = []
+        mu, radius = s.penalty, s.trust_radius
+        try:
+            v = self.project(v0)
+        except BackendError as e:
+            return self._finish(Status.BACKEND_ERROR, v0, mu, history, t_start, str(e))
+        phi, J, V, vals = self.merit(v, mu)
+        y_prev = x_prev = None
+        build_t = qp_t = 0.0
+        qp_iters = 0
+        fails = 0
+        status = Status.ITERATION_LIMIT
+        message = ""
+        for k in range(s.max_iterations):
+            if s.time_limit is not None and time.perf_counter() - t_start > s.time_limit:
+                message = f"time limit {s.time_limit:g} s reached"
+                break
+            tb = time.perf_counter()
+            rows = self._rows(v, vals)
+            qp, J0, g = self._qp(v, mu, radius, rows)
+            tb = time.perf_counter() - tb
+            try:
+                res = self.backend.solve(qp, x_prev if x_prev is not None and len(x_prev) == qp.n else None, None)
+            except BackendError as e:
+                return self._finish(Status.BACKEND_ERROR, v, mu, history, t_start, str(e), build_t, qp_t, qp_iters)
+            build_t += tb + res.setup_time
+            qp_t += res.solve_time
+            qp_iters += res.iterations
+            n = self.tr.layout.n
+            if res.x is None or not res.status.usable:
+                fails += 1
+                history.append(Iteration(k, J, self.max_violation(vals), phi, mu, radius, 0.0, 0.0, 0.0, 0.0, False,
+                                         res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m))
+                if fails >= 3:
+                    return self._finish(Status.BACKEND_ERROR, v, mu, history, t_start,
+                                        f"QP backend returned '{res.status.value}' three times in a row", build_t, qp_t, qp_iters)
+                radius *= 0.5
+                continue
+            fails = 0
+            d, slack = res.x[:n], np.maximum(res.x[n:], 0.0)
+            # model merit at the step
+            Hd = qp.P_full()[:n, :n] @ d
+            lin = rows.c + rows.J @ d if len(rows.c) else np.zeros(0)
+            model = J + g @ d + 0.5 * d @ Hd + mu * float(np.maximum(lin, 0).sum())
+            predicted = phi - model
+            v_try = v + d
+            phi_t, J_t, V_t, vals_t = self.merit(v_try, mu)
+            actual = phi - phi_t
+            ratio = actual / predicted if predicted > 0 else (1.0 if actual >= 0 else -1.0)
+            step = float(np.max(np.abs(d) / self.scale)) if n else 0.0
+            accepted = ratio > self.eta_accept and actual >= 0
+            # rows violated at the trial but not in this QP: watch them from now on
+            new_rows = self._grow_sticky(rows, vals_t)
+            if accepted:
+                self._store_duals(rows, res.y, len(self.tr.lower))
+                v, phi, J, V, vals = v_try, phi_t, J_t, V_t, vals_t
+                x_prev = res.x
+                if ratio > self.eta_good and step > 0.9 * radius:
+                    radius = min(2.0 * radius, 1e4)
+            elif not new_rows:
+                radius = max(0.25 * max(step, 1e-12), radius * 0.1) if ratio < 0 else 0.5 * radius
+            history.append(Iteration(k, J, self.max_violation(vals), phi, mu, radius, step, predicted, actual, ratio,
+                                     accepted, res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m))
+            log.debug("it %2d J=%.6g viol=%.2e mu=%.0e Δ=%.3g step=%.3g pred=%.3e act=%.3e ρ=%.2f %s",
+                      k, J, self.max_violation(vals), mu, radius, step, predicted, actual, ratio,
+                      "acc" if accepted else "rej")
+            feasible = self.max_violation(vals) <= s.feasibility_tolerance
+            small = predicted <= s.tolerance * max(1.0, abs(phi)) or step <= s.tolerance * 1e-2
+            if small and not new_rows:
+                if feasible:
+                    status = Status.CONVERGED
+                    break
+                if float(slack.sum()) > s.feasibility_tolerance and mu < self.mu_max:
+                    mu = min(mu * 10.0, self.mu_max)
+                    phi, J, V, vals = self.merit(v, mu)
+                    continue
+                if mu >= self.mu_max or float(slack.sum()) > s.feasibility_tolerance:
+                    status = Status.INFEASIBLE
+                    break
+            if radius < 1e-9:
+                status = Status.CONVERGED if feasible else Status.INFEASIBLE
+                break
+            # keep the penalty above the multipliers (exact-penalty condition)
+            if res.y is not None and len(rows.c):
+                ymax = float(np.max(np.abs(res.y[len(self.tr.lower): len(self.tr.lower) + len(rows.c)]), initial=0.0))
+                if ymax > 0.5 * mu and mu < self.mu_max:
+                    mu = min(10.0 * mu, self.mu_max)
+                    phi, J, V, vals = self.merit(v, mu)
+        return self._finish(status, v, mu, history, t_start, message, build_t, qp_t, qp_iters)
+
+    def _grow_sticky(self, rows: _Rows, vals_t: list) -> bool:
+        grew = False
+        for ti, (ids, c) in enumerate(vals_t):
+            bad = ids[c > 0]
+            if not len(bad):
+                continue
+            present = next((sel for term, sel in rows.parts if term is self.tr.terms[ti]), np.zeros(0, int))
+            missing = np.setdiff1d(bad, present)
+            if len(missing):
+                self.sticky[ti].update(int(i) for i in missing)
+                grew = True
+        return grew
+
+    def _store_duals(self, rows: _Rows, y: np.ndarray | None, n_lin: int) -> None:
+        if y is None:
+            return
+        off = n_lin
+        for term, ids in rows.parts:
+            ti = self.tr.terms.index(term)
+            if term.convex:
+                self.duals[ti] = {int(i): float(max(w, 0.0)) for i, w in zip(ids, y[off: off + len(ids)])}
+            off += len(ids)
+
+    def _finish(self, status: Status, v: np.ndarray, mu: float, history: list[Iteration], t_start: float,
+                message: str = "", build_t: float = 0.0, qp_t: float = 0.0, qp_iters: int = 0) -> SqpResult:
+        vals = self.violation_terms(v)
+        tol = self.settings.feasibility_tolerance
+        worst: list[tuple[float, str]] = []
+        for term, (ids, c) in zip(self.tr.terms, vals):
+            bad = np.flatnonzero(c > tol)
+            # one line per contiguous run of violated rows: report its worst row
+            if len(bad):
+                runs = np.split(bad, np.flatnonzero(np.diff(ids[bad]) > 1) + 1)
+                for run in runs:
+                    i = run[np.argmax(c[run])]
+                    worst.append((float(c[i]), term.describe(v, int(ids[i]), float(c[i]))))
+        worst.sort(key=lambda w: -w[0])
+        viol = max([w[0] for w in worst] + [0.0, self.tr.linear_violation(v)])
+        if status is Status.CONVERGED and viol > tol:
+            status = Status.INFEASIBLE
+        return SqpResult(status, v, self.tr.cost(v), viol, history, [w[1] for w in worst], getattr(self.backend, "label", self.backend.name),
+                         time.perf_counter() - t_start, build_t, qp_t, qp_iters, self.backend.setups,
+                         message or status.message)

@@ -1,0 +1,29 @@
+"""Nonlinear constraint terms, one file each; :func:`build_terms` picks those a mission needs."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ntgdsl.terms.base import Linearization, Term
+from ntgdsl.terms.keep_out import KeepOutTerm
+from ntgdsl.terms.separation import SeparationTerm
+from ntgdsl.terms.target_region import TargetRegionTerm
+
+if TYPE_CHECKING:
+    from ntgdsl.transcription import Transcription
+
+
+def build_terms(tr: Transcription) -> list[Term]:
+    """The nonlinear terms of a transcribed mission."""
+    m = tr.mission
+    terms: list[Term] = []
+    if m.zones:
+        terms.append(KeepOutTerm(tr))
+    if len(m.robots) > 1 and m.mission.separation > 0:
+        terms.append(SeparationTerm(tr, m.mission.separation, 1.0))
+    if len(m.robots) > 1 and m.mission.communication_range is not None:
+        terms.append(SeparationTerm(tr, m.mission.communication_range, -1.0))
+    return terms
+
+
+__all__ = ["KeepOutTerm", "Linearization", "SeparationTerm", "TargetRegionTerm", "Term", "build_terms"]

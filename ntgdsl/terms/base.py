@@ -1,0 +1,59 @@
+"""The interface of a nonlinear constraint term ``c(v) <= 0``."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ntgdsl.transcription import Transcription
+
+
+@dataclass
+class Linearization:
+    """Values and sparse Jacobian of a term's selected rows at one iterate.
+
+    ``ids`` are the term's stable row ids; ``row`` indexes into ``ids`` (0 .. len(ids)-1).
+    """
+
+    ids: np.ndarray
+    value: np.ndarray
+    row: np.ndarray
+    col: np.ndarray
+    val: np.ndarray
+
+
+class Term(ABC):
+    """A family of nonlinear constraint rows ``c_i(v) <= 0`` in metres.
+
+    Rows have stable integer ids. :meth:`values` evaluates every row (for the merit
+    function); :meth:`linearize` gives values and Jacobian of selected rows. For the
+    separation and keep-out terms the linearization is the supporting half-plane of
+    the distance, a convex inner approximation in the positions.
+    """
+
+    kind: ClassVar[str]
+    convex: ClassVar[bool] = False
+    """Whether every row is convex in v (its curvature may enter the QP's Hessian)."""
+
+    def __init__(self, tr: Transcription) -> None:
+        self.tr = tr
+
+    @abstractmethod
+    def values(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ids, c(v)) of every row at v."""
+
+    @abstractmethod
+    def linearize(self, v: np.ndarray, ids: np.ndarray) -> Linearization:
+        """Values and Jacobian of the rows ``ids`` at v."""
+
+    @abstractmethod
+    def describe(self, v: np.ndarray, row_id: int, value: float) -> str:
+        """The row's violation in mission terms (robots, activity, time)."""
+
+    def hessian(self, v: np.ndarray, ids: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """COO (row, col, val) of sum_i w_i * Hessian(c_i) for convex terms; None if not provided."""
+        return None

@@ -1,0 +1,119 @@
+"""Minimum separation and maximum communication range between every pair of robots."""
+
+from __future__ import annotations
+
+from itertools import combinations
+from typing import ClassVar
+
+import numpy as np
+
+from ntgdsl.terms.base import Linearization, Term
+
+_BIG = 10_000_000  # row id = pair * _BIG + grid index
+
+
+class SeparationTerm(Term):
+    r"""``d + delta - |p_i(t_k) - p_j(t_k)| <= 0`` on the absolute-time grid t_k = k dt.
+
+    With ``sign = -1`` the term is the communication range ``|p_i - p_j| - (R - delta) <= 0``.
+
+    The grid covers [0, horizon(v)]; a robot that has finished stays at its last
+    position. Which segment and tau a grid time falls in depends on the durations,
+    so the Jacobian has entries for the segment's coefficients *and* for every
+    duration before it (t_k fixed, tau = (t_k - t_start) / T). Any time is within
+    dt / 2 of a grid time and the distance changes at most at the sum of the two
+    speed bounds, so the margin ``delta = (v_i + v_j) dt / 2`` makes the constraint
+    hold between samples too.
+    """
+
+    kind: ClassVar[str] = "separation"
+
+    def __init__(self, tr, distance: float, sign: float = 1.0) -> None:
+        super().__init__(tr)
+        self.sign = sign
+        self.kind = "separation" if sign > 0 else "communication_range"
+        self.dt = 1.0 / tr.mission.solver.separation_rate
+        self.pairs = list(combinations(range(len(tr.mission.robots)), 2))
+        sp = tr.speed
+        self.delta = np.array([(sp[i] + sp[j]) * self.dt / 2 for i, j in self.pairs])
+        self.distance = distance
+
+    def _grid(self, v):
+        T = v[self.tr.layout.T_slice]
+        H = max((float(T[list(g)].sum()) for g in self.tr.timeline.robot_segments), default=0.0)
+        K = int(np.ceil(H / self.dt)) + 1
+        return np.arange(K) * self.dt
+
+    def _bound(self):
+        return self.distance + self.sign * self.delta  # per pair: d + delta, or R - delta
+
+    def values(self, v):
+        t = self._grid(v)
+        pos = [self.tr.positions(v, r, t)["p"] for r in range(len(self.tr.mission.robots))]
+        ids, vals = [], []
+        bound = self._bound()
+        for k, (i, j) in enumerate(self.pairs):
+            dist = np.linalg.norm(pos[i] - pos[j], axis=1)
+            vals.append(self.sign * (bound[k] - dist))
+            ids.append(k * _BIG + np.arange(len(t)))
+        if not ids:
+            return np.zeros(0, int), np.zeros(0)
+        return np.concatenate(ids), np.concatenate(vals)
+
+    def linearize(self, v, ids):
+        L, p = self.tr.layout, self.tr.basis.n_coefficients
+        pair_of, k_of = ids // _BIG, ids % _BIG
+        t_all = k_of * self.dt
+        bound = self._bound()
+        rows, cols, vals, value = [], [], [], np.empty(len(ids))
+        for pk in np.unique(pair_of):
+            sel = np.flatnonzero(pair_of == pk)
+            i, j = self.pairs[pk]
+            t = t_all[sel]
+            Pi, Pj = self.tr.positions(v, i, t), self.tr.positions(v, j, t)
+            d = Pi["p"] - Pj["p"]
+            dist = np.hypot(d[:, 0], d[:, 1])
+            nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
+            value[sel] = self.sign * (bound[pk] - dist)
+            # d(c)/d(p_i) = -sign * n,  d(c)/d(p_j) = +sign * n
+            for info, s in ((Pi, -self.sign), (Pj, self.sign)):
+                g = info["seg"]
+                base = g * 2 * p
+                n = len(sel)
+                B0 = info["B0"]
+                c_cols = base[:, None] + np.arange(2 * p)[None, :]
+                c_vals = s * np.concatenate([nrm[:, :1] * B0, nrm[:, 1:] * B0], axis=1)
+                # durations of this robot: l < local -> -dp/T, l == local -> -tau dp/T, later -> 0 (kept, pattern)
+                gids, T = info["gids"], info["T"]
+                nl = len(gids)
+                loc = info["local"]
+                Tk = T[loc]
+                ndp = np.einsum("ka,ka->k", nrm, info["dp"]) / Tk  # n . dp / T
+                lidx = np.arange(nl)[None, :]
+                coef = np.where(lidx < loc[:, None], -1.0, np.where(lidx == loc[:, None], -info["tau"][:, None], 0.0))
+                coef[info["parked"]] = 0.0
+                t_vals = s * coef * ndp[:, None]
+                t_cols = np.broadcast_to(L.T_slice.start + gids[None, :], (n, nl))
+                rows.append(np.repeat(sel, 2 * p + nl))
+                cols.append(np.concatenate([c_cols, t_cols], axis=1).ravel())
+                vals.append(np.concatenate([c_vals, t_vals], axis=1).ravel())
+        if not rows:
+            return Linearization(ids, value, np.zeros(0, int), np.zeros(0, int), np.zeros(0))
+        return Linearization(ids, value, np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+
+    def describe(self, v, row_id, value):
+        pk, k = divmod(int(row_id), _BIG)
+        i, j = self.pairs[pk]
+        t = k * self.dt
+        names = [self.tr.mission.robots[r].name for r in (i, j)]
+        where = []
+        for r in (i, j):
+            info = self.tr.positions(v, r, np.array([t]))
+            s = self.tr.timeline.segments[int(info["seg"][0])]
+            where.append(f"{s.robot} {'parked after ' if info['parked'][0] else 'in '}{s.name}")
+        dist = self.distance + self.sign * self.delta[pk] - self.sign * value
+        if self.sign > 0:
+            return (f"separation: {names[0]} and {names[1]} at t = {t:.2f} s ({', '.join(where)}): "
+                    f"distance {dist:.3g} m < {self.distance:g} m (+{self.delta[pk]:.2g} m sampling margin)")
+        return (f"communication range: {names[0]} and {names[1]} at t = {t:.2f} s ({', '.join(where)}): "
+                f"distance {dist:.3g} m > {self.distance:g} m (-{self.delta[pk]:.2g} m sampling margin)")

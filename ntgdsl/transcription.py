@@ -1,0 +1,282 @@
+r"""Transcription of a validated mission into one NLP over coefficients and durations.
+
+Variables ``v``: for every segment g (see :mod:`ntgdsl.timeline`) the p x- and
+p y-coefficients of its flat output, then all durations ``T`` [s]:
+
+``v = [c_0^x, c_0^y, c_1^x, c_1^y, ..., T_0, ..., T_{G-1}]``.
+
+The NLP is
+
+.. math::
+
+    \min_v \; \alpha_T \sum_g T_g^2 + \alpha_u \sum_g \frac{C_g^{x\,T} G C_g^x + C_g^{y\,T} G C_g^y}{T_g}
+    \quad \text{s.t.} \quad l \le A v \le u, \quad c(v) \le 0
+
+where the effort term is :math:`\int |dz/dt|^2 dt = \int_0^1 |z'(\tau)|^2 / T \, d\tau`
+evaluated exactly with the Gram matrix G (:attr:`ntgdsl.bspline.SplineBasis.gram1`).
+It is jointly convex in (C, T) for T > 0, so its exact Hessian is the SQP's
+quadratic model. Linear rows: start positions, position continuity, model
+rows (input bounds on derivative control points) and the temporal network.
+Nonlinear rows ``c(v) <= 0`` come from the terms in :mod:`ntgdsl.terms`.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from ntgdsl.bspline import SplineBasis
+from ntgdsl.dynamics import MODELS, LinearRows, SegmentColumns
+from ntgdsl.mission import Mission
+from ntgdsl.temporal import TemporalNetwork, check_temporal
+from ntgdsl.timeline import Timeline
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RowLabel:
+    """What a constraint row means in mission terms."""
+
+    kind: str
+    robots: tuple[str, ...]
+    segment: str = ""
+    tau: float | None = None
+    time: float | None = None
+    detail: str = ""
+
+
+@dataclass
+class Layout:
+    """Where each segment's variables are in ``v``."""
+
+    p: int
+    n_segments: int
+
+    @property
+    def n(self) -> int:
+        """Number of NLP variables."""
+        return self.n_segments * (2 * self.p + 1)
+
+    def cols(self, g: int) -> SegmentColumns:
+        """Columns of segment g."""
+        base = g * 2 * self.p
+        return SegmentColumns(np.arange(base, base + self.p), np.arange(base + self.p, base + 2 * self.p),
+                              self.T(g))
+
+    def T(self, g: int) -> int:
+        """Column of the duration of segment g."""
+        return self.n_segments * 2 * self.p + g
+
+    @property
+    def T_slice(self) -> slice:
+        """Slice of all durations in ``v``."""
+        return slice(self.n_segments * 2 * self.p, self.n)
+
+    def coefficients(self, v: np.ndarray) -> np.ndarray:
+        """(G, 2, p) coefficients of all segments."""
+        return v[: self.n_segments * 2 * self.p].reshape(self.n_segments, 2, self.p)
+
+
+@dataclass
+class Transcription:
+    """The NLP of one mission: layout, cost, linear rows; nonlinear terms live in :mod:`ntgdsl.terms`."""
+
+    mission: Mission
+    network: TemporalNetwork
+    basis: SplineBasis
+    layout: Layout
+    A: sp.csr_matrix
+    lower: np.ndarray
+    upper: np.ndarray
+    labels: list[RowLabel]
+    terms: list = field(default_factory=list)
+    speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Speed bound of each robot [m/s]."""
+
+    @property
+    def timeline(self) -> Timeline:
+        """Segments and time points."""
+        return self.network.timeline
+
+    # ------------------------------------------------------------------ cost
+    def cost(self, v: np.ndarray) -> float:
+        """Objective value."""
+        C = self.layout.coefficients(v)
+        T = v[self.layout.T_slice]
+        G = self.basis.gram1
+        quad = np.einsum("gap,pq,gaq->g", C, G, C)
+        w = self.mission.cost
+        return float(w.time * np.sum(T**2) + w.effort * np.sum(quad / T))
+
+    def cost_derivatives(self, v: np.ndarray) -> tuple[float, np.ndarray, sp.csc_matrix]:
+        """Cost, gradient and (exact, positive semidefinite) Hessian, upper triangle CSC.
+
+        The Hessian's sparsity pattern is the same at every v (dense blocks per segment).
+        """
+        L, p = self.layout, self.basis.n_coefficients
+        C = L.coefficients(v)
+        T = v[L.T_slice]
+        G = self.basis.gram1
+        aT, au = self.mission.cost.time, self.mission.cost.effort
+        GC = np.einsum("pq,gaq->gap", G, C)  # (G, 2, p)
+        quad = np.einsum("gap,gap->g", C, GC)
+        f = float(aT * np.sum(T**2) + au * np.sum(quad / T))
+        grad = np.empty(L.n)
+        grad[: L.n_segments * 2 * p] = (2 * au * GC / T[:, None, None]).ravel()
+        grad[L.T_slice] = 2 * aT * T - au * quad / T**2
+        # per segment block over [cx, cy, T]: [[2G/T, 0, -2Gcx/T^2], [0, 2G/T, -2Gcy/T^2], [., ., 2aT + 2q/T^3]]
+        H = self._hess_pattern()
+        vals = np.empty(H.nnz)
+        vals[self._h_cc] = (2 * au * G[self._h_pq[0], self._h_pq[1]] / T[self._h_cc_g])
+        vals[self._h_cT] = -2 * au * GC.reshape(L.n_segments, 2 * p)[self._h_cT_g, self._h_cT_i] / T[self._h_cT_g] ** 2
+        vals[self._h_TT] = 2 * aT + 2 * au * quad / T**3
+        H.data = vals
+        return f, grad, H
+
+    def _hess_pattern(self) -> sp.csc_matrix:
+        if hasattr(self, "_H"):
+            return self._H.copy()
+        L, p = self.layout, self.basis.n_coefficients
+        rows, cols, tag, g_of, a_i, b_i = [], [], [], [], [], []
+        iu = np.triu_indices(p)
+        for g in range(L.n_segments):
+            c = L.cols(g)
+            for ax in (c.x, c.y):
+                rows.append(ax[iu[0]]); cols.append(ax[iu[1]]); tag.append(np.zeros(len(iu[0]), int))
+                g_of.append(np.full(len(iu[0]), g)); a_i.append(iu[0]); b_i.append(iu[1])
+            cc = np.concatenate([c.x, c.y])
+            rows.append(cc); cols.append(np.full(2 * p, c.T)); tag.append(np.ones(2 * p, int))
+            g_of.append(np.full(2 * p, g)); a_i.append(np.arange(2 * p)); b_i.append(np.zeros(2 * p, int))
+            rows.append(np.array([c.T])); cols.append(np.array([c.T])); tag.append(np.array([2]))
+            g_of.append(np.array([g])); a_i.append(np.array([0])); b_i.append(np.array([0]))
+        r, cl, tg = np.concatenate(rows), np.concatenate(cols), np.concatenate(tag)
+        gg, ai, bi = np.concatenate(g_of), np.concatenate(a_i), np.concatenate(b_i)
+        # order entries as CSC would store them, remembering each entry's meaning
+        order = np.lexsort((r, cl))
+        r, cl, tg, gg, ai, bi = r[order], cl[order], tg[order], gg[order], ai[order], bi[order]
+        H = sp.csc_matrix((np.zeros(len(r)), (r, cl)), shape=(L.n, L.n))
+        H.sort_indices()
+        assert H.nnz == len(r)
+        self._h_cc = np.flatnonzero(tg == 0)
+        self._h_pq = (ai[self._h_cc], bi[self._h_cc])
+        self._h_cc_g = gg[self._h_cc]
+        self._h_cT = np.flatnonzero(tg == 1)
+        self._h_cT_g, self._h_cT_i = gg[self._h_cT], ai[self._h_cT]
+        self._h_TT = np.flatnonzero(tg == 2)
+        assert np.all(np.diff(gg[self._h_TT]) > 0)
+        self._H = H
+        return H.copy()
+
+    # ------------------------------------------------------------------ evaluation
+    def positions(self, v: np.ndarray, robot_index: int, t: np.ndarray) -> dict[str, np.ndarray]:
+        """Position of a robot at absolute times ``t`` [s] and what it depends on.
+
+        Returns a dict with ``p`` (K, 2) [m], ``dp`` (K, 2) tau-derivative [m], ``seg`` (K,)
+        gid of the segment (the last one when parked), ``tau`` (K,), ``parked`` (K,) bool
+        (after the robot's last segment it stays at its final position).
+        """
+        L = self.layout
+        gids = np.asarray(self.timeline.robot_segments[robot_index])
+        T = v[L.T_slice][gids]
+        b = np.concatenate([[0.0], np.cumsum(T)])
+        t = np.asarray(t, dtype=float)
+        k = np.clip(np.searchsorted(b, t, side="right") - 1, 0, len(gids) - 1)
+        parked = t >= b[-1]
+        tau = np.where(parked, 1.0, (t - b[k]) / T[k])
+        tau = np.clip(tau, 0.0, 1.0)
+        C = L.coefficients(v)[gids[k]]  # (K, 2, p)
+        B0 = self.basis.collocation(tau, 0).toarray()
+        B1 = self.basis.collocation(tau, 1).toarray()
+        pos = np.einsum("kp,kap->ka", B0, C)
+        dp = np.einsum("kp,kap->ka", B1, C)
+        dp[parked] = 0.0
+        return {"p": pos, "dp": dp, "seg": gids[k], "local": k, "tau": tau, "parked": parked, "B0": B0,
+                "T": T, "gids": gids}
+
+    def linear_violation(self, v: np.ndarray) -> float:
+        """Largest violation of the linear rows."""
+        Av = self.A @ v
+        return float(max(np.max(self.lower - Av, initial=0.0), np.max(Av - self.upper, initial=0.0)))
+
+    def durations(self, v: np.ndarray) -> np.ndarray:
+        """Segment durations [s]."""
+        return v[self.layout.T_slice].copy()
+
+
+def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Transcription:
+    """Build the NLP of a validated, temporally consistent mission (no solver involved)."""
+    from ntgdsl.terms import build_terms
+
+    network = network or check_temporal(mission)
+    tl = network.timeline
+    sp_ = mission.spline
+    basis = SplineBasis(sp_.order, sp_.intervals, sp_.smoothness)
+    p = basis.n_coefficients
+    L = Layout(p, tl.n_segments)
+    rows = LinearRows()
+    labels: list[RowLabel] = []
+
+    def label_block(kind: str, robot: str, seg: str, taus) -> None:
+        labels.extend(RowLabel(kind, (robot,), seg, float(t)) for t in np.atleast_1d(taus))
+
+    for ri, robot in enumerate(mission.robots):
+        model = MODELS[robot.dynamics]
+        gids = tl.robot_segments[ri]
+        first = L.cols(gids[0])
+        for ax, c in enumerate((first.x, first.y)):
+            rows.add(np.array([0]), np.array([c[0]]), np.array([1.0]), np.array([robot.start[ax]]),
+                     np.array([robot.start[ax]]), "start", np.array([0.0]))
+            label_block("start", robot.name, tl.segments[gids[0]].name, 0.0)
+        for g0, g1 in zip(gids[:-1], gids[1:]):
+            a, b = L.cols(g0), L.cols(g1)
+            for c0, c1 in ((a.x, b.x), (a.y, b.y)):
+                rows.add(np.array([0, 0]), np.array([c0[-1], c1[0]]), np.array([1.0, -1.0]), np.zeros(1),
+                         np.zeros(1), "continuity", np.array([1.0]))
+                label_block("continuity", robot.name, f"{tl.segments[g0].name}->{tl.segments[g1].name}", 1.0)
+        for g in gids:
+            nb = len(rows.kind)
+            model.segment_constraints(robot, basis, L.cols(g), rows)
+            for kind, tau in zip(rows.kind[nb:], rows.tau[nb:]):
+                label_block(kind, robot.name, tl.segments[g].name, tau)
+    # target regions: every control point of an action segment inside the inscribed regular polygon
+    # (facets' apothem = radius cos(pi / N)); by the convex-hull property the whole curve stays in the disc
+    nf = mission.solver.region_facets
+    ang = 2 * np.pi * (np.arange(nf) + 0.5) / nf
+    normals = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (nf, 2)
+    targets = {t.name: t for t in mission.targets}
+    for s in tl.segments:
+        if s.kind != "action":
+            continue
+        t = targets[s.target]
+        c = L.cols(s.gid)
+        apothem = t.radius * np.cos(np.pi / nf)
+        # row (i, f): n_f . (C_i - g) <= apothem
+        i_idx, f_idx = np.meshgrid(np.arange(p), np.arange(nf), indexing="ij")
+        i_idx, f_idx = i_idx.ravel(), f_idx.ravel()
+        nr = len(i_idx)
+        r_ = np.concatenate([np.arange(nr), np.arange(nr)])
+        c_ = np.concatenate([c.x[i_idx], c.y[i_idx]])
+        v_ = np.concatenate([normals[f_idx, 0], normals[f_idx, 1]])
+        ub = apothem + normals[f_idx] @ np.asarray(t.position)
+        rows.add(r_, c_, v_, np.full(nr, -np.inf), ub, "target_region", basis.greville[i_idx])
+        label_block("target_region", s.robot, s.name, basis.greville[i_idx])
+    # temporal network rows (on durations only)
+    At, lt, ut, tlabels = network.rows()
+    r_idx, c_idx = np.nonzero(At)
+    rows.add(r_idx, L.T_slice.start + c_idx, At[r_idx, c_idx], lt, ut, "temporal", np.zeros(len(lt)))
+    labels.extend(RowLabel("temporal", (), "", None, None, lab) for lab in tlabels)
+
+    A = sp.csr_matrix((np.concatenate(rows.val), (np.concatenate(rows.row), np.concatenate(rows.col))),
+                      shape=(rows.n_rows, L.n))
+    A.sum_duplicates()
+    assert len(labels) == rows.n_rows, (len(labels), rows.n_rows)
+    speed = np.array([MODELS[r.dynamics].speed_bound(r) for r in mission.robots])
+    tr = Transcription(mission, network, basis, L, A, np.concatenate(rows.lower), np.concatenate(rows.upper),
+                       labels, speed=speed)
+    tr.terms = build_terms(tr)
+    log.debug("transcribed %s: %d variables, %d linear rows, %d terms", mission.name, L.n, A.shape[0], len(tr.terms))
+    return tr
