@@ -98,5 +98,60 @@ def backends() -> None:
     out.print(table)
 
 
+@app.command()
+def solve(
+    files: Annotated[list[Path], typer.Argument(help="Mission TOML files.")],
+    backend: Annotated[Optional[str], typer.Option("--backend", "-b", help="QP backend (see `ntg backends`); default: the mission's.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON Lines (one object per mission) instead of tables.")] = False,
+) -> None:
+    """Plan each mission; print its schedule, cost and status."""
+    from ntgdsl.errors import UnknownBackend
+    from ntgdsl.mission import load_mission
+    from ntgdsl.solve import solve as solve_mission
+
+    code = EXIT_OK
+    for f in files:
+        try:
+            mission = load_mission(f)
+            sol = solve_mission(mission, backend)
+        except (MissionError, TemporalInconsistency) as e:
+            _report_error(e)
+            code = EXIT_BAD_INPUT
+            continue
+        except UnknownBackend as e:
+            _report_error(e)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+        except NtgError as e:
+            _report_error(e)
+            code = max(code, EXIT_NO_SOLUTION)
+            continue
+        if not sol.converged and code == EXIT_OK:
+            code = EXIT_NO_SOLUTION
+        _print_solution(sol, f, as_json)
+    raise typer.Exit(code)
+
+
+def _print_solution(sol, path: Path, as_json: bool) -> None:
+    d = sol.to_dict()
+    if as_json:
+        out.print(json.dumps(d), soft_wrap=True, highlight=False, markup=False)
+        return
+    style = "green" if sol.converged else "red"
+    table = Table(title=f"{path}: {d['mission']}", title_justify="left",
+                  caption=f"status [{style}]{d['status']}[/{style}] · cost {d['cost']:.6g} · {d['iterations']} SQP iterations · "
+                          f"{d['solve_time'] * 1e3:.0f} ms · backend {d['backend']}", caption_justify="left")
+    for col in ("robot", "segment", "kind", "target", "start [s]", "end [s]", "duration [s]"):
+        table.add_column(col, justify="right" if "[s]" in col else "left")
+    for r in d["robots"]:
+        for i, s in enumerate(r["segments"]):
+            table.add_row(r["name"] if i == 0 else "", s["name"], s["kind"], s["target"], f"{s['start']:.2f}",
+                          f"{s['end']:.2f}", f"{s['end'] - s['start']:.2f}", end_section=i == len(r["segments"]) - 1)
+    out.print(table)
+    if not sol.converged:
+        err.print(f"{path}: {sol.result.message}", style="red", highlight=False, markup=False)
+        for line in d.get("violations", [])[:10]:
+            err.print(f"  violated: {line}", highlight=False, markup=False)
+
+
 if __name__ == "__main__":  # pragma: no cover
     app()

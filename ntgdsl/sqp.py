@@ -134,7 +134,8 @@ class Sqp:
         self.scale[L.T_slice] = 1.0 / max(v_ref, 1e-6) * 2.0
         self.sticky: dict[int, set[int]] = {i: set() for i in range(len(tr.terms))}
         self.duals: dict[int, dict[int, float]] = {i: {} for i in range(len(tr.terms))}
-        self.screen = max(tr.mission.mission.separation, 5.0)
+        self.screen_base = max(tr.mission.mission.separation, 5.0)
+        self.screen = self.screen_base
 
     # --------------------------------------------------------------- evaluation
     def violation_terms(self, v: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -251,6 +252,7 @@ class Sqp:
                 message = f"time limit {s.time_limit:g} s reached"
                 break
             tb = time.perf_counter()
+            self.screen = self.screen_base + min(0.5 * radius, 30.0)
             rows = self._rows(v, vals)
             qp, J0, g = self._qp(v, mu, radius, rows)
             tb = time.perf_counter() - tb
@@ -291,9 +293,9 @@ class Sqp:
                 v, phi, J, V, vals = v_try, phi_t, J_t, V_t, vals_t
                 x_prev = res.x
                 if ratio > self.eta_good and step > 0.9 * radius:
-                    radius = min(2.0 * radius, 1e4)
+                    radius = min(2.0 * radius, 4.0 * s.trust_radius)
             elif not new_rows:
-                radius = max(0.25 * max(step, 1e-12), radius * 0.1) if ratio < 0 else 0.5 * radius
+                radius = (0.25 if ratio < 0 else 0.5) * min(step, radius)
             history.append(Iteration(k, J, self.max_violation(vals), phi, mu, radius, step, predicted, actual, ratio,
                                      accepted, res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m))
             log.debug("it %2d J=%.6g viol=%.2e mu=%.0e Δ=%.3g step=%.3g pred=%.3e act=%.3e ρ=%.2f %s",

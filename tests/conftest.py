@@ -16,8 +16,11 @@ from typing import Any, Callable
 import pytest
 from hypothesis import settings
 
+# no timing assertions: hypothesis' per-example deadline is switched off
+settings.register_profile("ntg", deadline=None)
 settings.register_profile("thorough", max_examples=1000, deadline=None)
 """``pytest --hypothesis-profile=thorough`` for a longer search than the default 100 examples."""
+settings.load_profile("ntg")
 
 TESTS_DIR = Path(__file__).resolve().parent
 REPO_DIR = TESTS_DIR.parent

@@ -53,6 +53,12 @@ def make_backend(name: str, tolerance: float = 1e-6, time_limit: float | None = 
     msg = known_backend_syntax(name)
     if msg:
         raise UnknownBackend(msg)
+    backend = _make(name, tolerance, time_limit)
+    backend.label = name
+    return backend
+
+
+def _make(name: str, tolerance: float, time_limit: float | None) -> QPBackend:
     family, _, solver = name.partition(":")
     if family == "osqp":
         from ntgdsl.backends.osqp_ import OsqpBackend

@@ -33,6 +33,7 @@ class QPBackend(ABC):
         self.tolerance = tolerance
         self.time_limit = time_limit
         self.setups = 0
+        self.label = self.name
         self._key: tuple[bytes, ...] | None = None
 
     def solve(self, qp: QP, x0: np.ndarray | None = None, y0: np.ndarray | None = None) -> QPResult:

@@ -1,0 +1,163 @@
+"""A solved mission: schedule, sampled trajectories, iteration history, JSON form."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ntgdsl.dynamics import MODELS
+from ntgdsl.mission import Mission
+from ntgdsl.sqp import SqpResult, Status
+from ntgdsl.transcription import Transcription
+
+
+@dataclass(frozen=True)
+class SegmentPlan:
+    """One segment of a robot's plan, times [s]."""
+
+    name: str
+    kind: str
+    activity: str
+    target: str
+    start: float
+    end: float
+
+    @property
+    def duration(self) -> float:
+        """end - start [s]."""
+        return self.end - self.start
+
+
+@dataclass(frozen=True)
+class RobotPlan:
+    """A robot's planned timeline."""
+
+    name: str
+    segments: tuple[SegmentPlan, ...]
+
+
+@dataclass
+class Solution:
+    """Result of :func:`ntgdsl.solve.solve` for one mission.
+
+    Attributes
+    ----------
+    solve_time
+        Wall time of temporal check, transcription and SQP [s] (no imports, no file reading).
+    """
+
+    mission: Mission
+    transcription: Transcription
+    result: SqpResult
+    solve_time: float
+
+    @property
+    def status(self) -> Status:
+        """How the SQP ended."""
+        return self.result.status
+
+    @property
+    def converged(self) -> bool:
+        """Whether a feasible local optimum was found."""
+        return self.result.status is Status.CONVERGED
+
+    @property
+    def cost(self) -> float:
+        """Final objective value."""
+        return self.result.cost
+
+    @property
+    def iterations(self) -> int:
+        """SQP iterations."""
+        return self.result.iterations
+
+    @property
+    def v(self) -> np.ndarray:
+        """Final NLP variables."""
+        return self.result.v
+
+    @property
+    def durations(self) -> np.ndarray:
+        """Segment durations [s] by segment gid."""
+        return self.transcription.durations(self.v)
+
+    @property
+    def horizon(self) -> float:
+        """Time the last robot finishes [s]."""
+        return float(max(b[-1] for b in self.transcription.timeline.boundaries(self.durations)))
+
+    def robots(self) -> list[RobotPlan]:
+        """Every robot's segments with their start and end times [s]."""
+        tl = self.transcription.timeline
+        out = []
+        for ri, robot in enumerate(self.mission.robots):
+            b = tl.boundaries(self.durations)[ri]
+            segs = tuple(
+                SegmentPlan(s.name, s.kind, s.activity, s.target, float(b[s.index]), float(b[s.index + 1]))
+                for s in (tl.segments[g] for g in tl.robot_segments[ri])
+            )
+            out.append(RobotPlan(robot.name, segs))
+        return out
+
+    def spline_pieces(self, robot_index: int) -> list[tuple[str, float, float, np.ndarray, np.ndarray]]:
+        """Per segment of a robot: (name, start [s], duration [s], x coefficients, y coefficients)."""
+        tr = self.transcription
+        C = tr.layout.coefficients(self.v)
+        T = self.durations
+        b = tr.timeline.boundaries(T)[robot_index]
+        return [(tr.timeline.segments[g].name, float(b[i]), float(T[g]), C[g, 0].copy(), C[g, 1].copy())
+                for i, g in enumerate(tr.timeline.robot_segments[robot_index])]
+
+    def sample(self, times: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
+        """State of every robot at absolute times [s]: x, y [m], vx, vy [m/s], segment (name or 'done').
+
+        After its last segment a robot stays at its final position with zero velocity.
+        """
+        tr = self.transcription
+        out = {}
+        times = np.asarray(times, dtype=float)
+        for ri, robot in enumerate(self.mission.robots):
+            model = MODELS[robot.dynamics]
+            info = tr.positions(self.v, ri, times)
+            C = tr.layout.coefficients(self.v)
+            st: dict[str, Any] = {k: np.zeros(len(times)) for k in ("x", "y", "vx", "vy")}
+            for g in np.unique(info["seg"]):
+                sel = info["seg"] == g
+                s = model.state(robot, tr.basis, C[g, 0], C[g, 1], float(self.durations[g]), info["tau"][sel])
+                for k in st:
+                    st[k][sel] = s[k]
+            for k in ("vx", "vy"):
+                st[k][info["parked"]] = 0.0
+            names = np.array([tr.timeline.segments[g].name for g in info["seg"]], dtype=object)
+            names[info["parked"]] = "done"
+            st["segment"] = names
+            st["t"] = times
+            out[robot.name] = st
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object of ``ntg solve --json`` and of the MCAP ``/plan`` message."""
+        r = self.result
+        d: dict[str, Any] = {
+            "mission": self.mission.name,
+            "source": self.mission.source,
+            "status": r.status.value,
+            "message": r.message,
+            "cost": float(r.cost),
+            "iterations": r.iterations,
+            "solve_time": float(self.solve_time),
+            "backend": r.backend,
+            "max_violation": float(r.violation),
+            "horizon": self.horizon,
+            "robots": [
+                {"name": rp.name, "segments": [
+                    {"name": s.name, "kind": s.kind, "activity": s.activity, "target": s.target,
+                     "start": s.start, "end": s.end} for s in rp.segments]}
+                for rp in self.robots()
+            ],
+        }
+        if r.status is not Status.CONVERGED:
+            d["violations"] = list(r.violations)
+        return d
