@@ -60,7 +60,7 @@ def _vec2(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         if len(value) != 2:
             raise ValueError(f"expected [x, y] (2 numbers), got {len(value)} values {list(value)!r}")
-        return list(value)
+        return tuple(value)
     raise ValueError(f"expected [x, y] (2 numbers), got {value!r}")
 
 
@@ -69,7 +69,7 @@ Vec2 = Annotated[tuple[float, float], BeforeValidator(_vec2)]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, strict=True)
 
 
 class MissionHeader(_Model):
@@ -111,7 +111,7 @@ class CostWeights(_Model):
 class SolverSettings(_Model):
     """The ``[solver]`` table: the trust-region SQP and its QP backend."""
 
-    backend: str = Field("osqp", description="QP backend (see `ntg backends`).")
+    backend: str = Field("piqp", description="QP backend (see `ntg backends`); piqp by default, see README for why not osqp.")
     max_iterations: int = Field(60, description="SQP iteration limit.")
     tolerance: float = Field(1e-7, description="Relative tolerance on the step and on the merit decrease.")
     feasibility_tolerance: float = Field(1e-4, description="Largest constraint violation accepted as feasible [m].")
@@ -230,7 +230,7 @@ def load_mission(path: str | Path) -> Mission:
     except OSError as e:
         raise MissionError(source, [Problem("", f"cannot read: {e.strerror}")]) from None
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         raise MissionError(source, [Problem("", f"not a UTF-8 text file (byte {e.start}); expected TOML")]) from None
     return loads_mission(text, source=source)

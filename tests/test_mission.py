@@ -7,7 +7,7 @@ import re
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from ntgdsl.errors import MissionError, Problem
@@ -77,7 +77,7 @@ def test_defaults_are_applied(mission_toml) -> None:
     assert m.mission.temporal_margin == 0.1
     assert m.mission.separation == 0.0
     assert m.mission.communication_range is None
-    assert m.solver.backend == "osqp"
+    assert m.solver.backend == "piqp"  # documented default (README: why not osqp)
     assert m.zones == []
 
 
@@ -477,7 +477,6 @@ def test_wrong_type(mission_toml) -> None:
         loads_mission(mission_toml(spline={"order": "six"}), source=SRC)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: pydantic lax mode turns TOML `true` into 1.0 (radius = true loads)")
 def test_boolean_is_not_a_number(mission_dict, to_toml) -> None:
     """A TOML boolean where a number is expected is rejected (the JSON Schema says type number)."""
     d = mission_dict()
