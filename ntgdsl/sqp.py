@@ -146,7 +146,8 @@ class Sqp:
         """(merit, cost, l1 violation, per-term values) at v."""
         J = self.tr.cost(v)
         vals = self.violation_terms(v)
-        V = sum(float(np.maximum(c, 0).sum()) for _, c in vals) + self.tr.linear_violation(v)
+        V = sum(float(np.maximum(c, 0) @ t.weights(v, ids)) for t, (ids, c) in zip(self.tr.terms, vals))
+        V += self.tr.linear_violation(v)
         return J + mu * V, J, V, vals
 
     def max_violation(self, vals: list) -> float:
@@ -161,7 +162,7 @@ class Sqp:
             sel = ids[keep]
             if self.sticky[ti]:
                 sel = np.union1d(sel, np.fromiter(self.sticky[ti], int))
-                sel = sel[np.isin(sel, ids)]  # rows past a shorter horizon disappear
+                sel = sel[np.isin(sel, ids)]  # rows past the current horizon repeat its last row
             if not len(sel):
                 continue
             lin = term.linearize(v, sel)
@@ -197,7 +198,8 @@ class Sqp:
         P.sum_duplicates()
         P = sp.triu(P, format="csc")
         P.sort_indices()
-        q = np.concatenate([g, np.full(ns, mu)])
+        w = np.concatenate([term.weights(v, ids) for term, ids in rows.parts]) if rows.parts else np.zeros(0)
+        q = np.concatenate([g, mu * w])
         Av = tr.A @ v
         A = sp.bmat([[tr.A, None], [rows.J, -sp.identity(ns)]], format="csc") if ns else tr.A.tocsc()
         A.sort_indices()
@@ -278,7 +280,7 @@ class Sqp:
             # model merit at the step
             Hd = qp.P_full()[:n, :n] @ d
             lin = rows.c + rows.J @ d if len(rows.c) else np.zeros(0)
-            model = J + g @ d + 0.5 * d @ Hd + mu * float(np.maximum(lin, 0).sum())
+            model = J + g @ d + 0.5 * d @ Hd + float(qp.q[n:] @ np.maximum(lin, 0))
             predicted = phi - model
             v_try = v + d
             phi_t, J_t, V_t, vals_t = self.merit(v_try, mu)
@@ -287,7 +289,7 @@ class Sqp:
             step = float(np.max(np.abs(d) / self.scale)) if n else 0.0
             accepted = ratio > self.eta_accept and actual >= 0
             # rows violated at the trial but not in this QP: watch them from now on
-            new_rows = self._grow_sticky(rows, vals_t)
+            new_rows = self._grow_sticky(rows, vals, vals_t)
             if accepted:
                 self._store_duals(rows, res.y, len(self.tr.lower))
                 v, phi, J, V, vals = v_try, phi_t, J_t, V_t, vals_t
@@ -317,22 +319,17 @@ class Sqp:
             if radius < 1e-9:
                 status = Status.CONVERGED if feasible else Status.INFEASIBLE
                 break
-            # keep the penalty above the multipliers (exact-penalty condition)
-            if res.y is not None and len(rows.c):
-                ymax = float(np.max(np.abs(res.y[len(self.tr.lower): len(self.tr.lower) + len(rows.c)]), initial=0.0))
-                if ymax > 0.5 * mu and mu < self.mu_max:
-                    mu = min(10.0 * mu, self.mu_max)
-                    phi, J, V, vals = self.merit(v, mu)
         return self._finish(status, v, mu, history, t_start, message, build_t, qp_t, qp_iters)
 
-    def _grow_sticky(self, rows: _Rows, vals_t: list) -> bool:
+    def _grow_sticky(self, rows: _Rows, vals: list, vals_t: list) -> bool:
+        """Watch rows violated at the trial point that the QP did not contain; True if any can enter it."""
         grew = False
         for ti, (ids, c) in enumerate(vals_t):
             bad = ids[c > 0]
             if not len(bad):
                 continue
             present = next((sel for term, sel in rows.parts if term is self.tr.terms[ti]), np.zeros(0, int))
-            missing = np.setdiff1d(bad, present)
+            missing = np.intersect1d(np.setdiff1d(bad, present), vals[ti][0])
             if len(missing):
                 self.sticky[ti].update(int(i) for i in missing)
                 grew = True

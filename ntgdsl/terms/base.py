@@ -54,6 +54,13 @@ class Term(ABC):
     def describe(self, v: np.ndarray, row_id: int, value: float) -> str:
         """The row's violation in mission terms (robots, activity, time)."""
 
+    def weights(self, v: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """Weight of each row's violation in the l1 merit (1 by default).
+
+        A term whose row set changes with v gives entering rows weight 0, so the merit stays continuous.
+        """
+        return np.ones(len(ids))
+
     def hessian(self, v: np.ndarray, ids: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """COO (row, col, val) of sum_i w_i * Hessian(c_i) for convex terms; None if not provided."""
         return None

@@ -38,11 +38,22 @@ class SeparationTerm(Term):
         self.delta = np.array([(sp[i] + sp[j]) * self.dt / 2 for i, j in self.pairs])
         self.distance = distance
 
-    def _grid(self, v):
+    def _horizon(self, v) -> float:
         T = v[self.tr.layout.T_slice]
-        H = max((float(T[list(g)].sum()) for g in self.tr.timeline.robot_segments), default=0.0)
-        K = int(np.ceil(H / self.dt)) + 1
+        return max((float(T[list(g)].sum()) for g in self.tr.timeline.robot_segments), default=0.0)
+
+    def _grid(self, v):
+        K = int(np.floor(self._horizon(v) / self.dt)) + 2  # last grid time is past the horizon (all parked)
         return np.arange(K) * self.dt
+
+    def weights(self, v, ids):
+        """1, except the grid time past the horizon: (H - t_{K-2}) / dt, so the merit is continuous in H."""
+        H = self._horizon(v)
+        K = int(np.floor(H / self.dt)) + 2
+        w = np.ones(len(ids))
+        last = (ids % _BIG) == K - 1
+        w[last] = (H - (K - 2) * self.dt) / self.dt
+        return w
 
     def _bound(self):
         return self.distance + self.sign * self.delta  # per pair: d + delta, or R - delta
