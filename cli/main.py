@@ -13,6 +13,7 @@ from typing import Annotated, Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
@@ -103,12 +104,20 @@ def solve(
     files: Annotated[list[Path], typer.Argument(help="Mission TOML files.")],
     backend: Annotated[Optional[str], typer.Option("--backend", "-b", help="QP backend (see `ntg backends`); default: the mission's.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON Lines (one object per mission) instead of tables.")] = False,
+    log_out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Where MCAP logs go: a directory (default logs/), "
+                                                     "or a file ending in .mcap (one mission only).")] = None,
+    no_log: Annotated[bool, typer.Option("--no-log", help="Write no MCAP log.")] = False,
+    rate: Annotated[float, typer.Option("--rate", help="Sample rate of robot states in the log [Hz].")] = 10.0,
 ) -> None:
-    """Plan each mission; print its schedule, cost and status."""
+    """Plan each mission; print its schedule, cost and status; write logs/<mission file stem>.mcap for each.
+
+    Logs are written for non-converged plans too (their status is in /plan). Open them in Foxglove or Lichtblick with the layout of `ntg layout`.
+    """
     from ntgdsl.errors import UnknownBackend
     from ntgdsl.mission import load_mission
     from ntgdsl.solve import solve as solve_mission
 
+    targets = {} if no_log else _log_targets(files, log_out, rate)
     code = EXIT_OK
     for f in files:
         try:
@@ -127,30 +136,219 @@ def solve(
             continue
         if not sol.converged and code == EXIT_OK:
             code = EXIT_NO_SOLUTION
-        _print_solution(sol, f, as_json)
+        log_path = None
+        if f in targets:
+            from ntgdsl.mcap_ import write_mcap
+
+            try:
+                log_path = write_mcap(sol, targets[f], rate=rate)
+            except OSError as e:
+                err.print(f"error: {targets[f]}: cannot write the log: {e.strerror or e}", highlight=False, markup=False)
+                code = EXIT_BAD_INPUT
+        _print_solution(sol, f, as_json, log_path)
     raise typer.Exit(code)
 
 
-def _print_solution(sol, path: Path, as_json: bool) -> None:
-    d = sol.to_dict()
-    if as_json:
-        out.print(json.dumps(d), soft_wrap=True, highlight=False, markup=False)
-        return
-    style = "green" if sol.converged else "red"
-    table = Table(title=f"{path}: {d['mission']}", title_justify="left",
-                  caption=f"status [{style}]{d['status']}[/{style}] · cost {d['cost']:.6g} · {d['iterations']} SQP iterations · "
+def _log_targets(files: list[Path], log_out: Path | None, rate: float) -> dict[Path, Path]:
+    """The log file of each mission file; exits 2 on a bad --out or --rate."""
+    if not (math.isfinite(rate) and rate > 0):
+        err.print(f"error: --rate must be a positive number [Hz], got {rate:g}", highlight=False, markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    if log_out is not None and log_out.suffix.lower() == ".mcap":
+        if len(files) != 1:
+            err.print(f"error: --out {log_out} names one file but {len(files)} missions were given; "
+                      "pass a directory instead", highlight=False, markup=False)
+            raise typer.Exit(EXIT_BAD_INPUT)
+        if log_out.is_dir():
+            err.print(f"error: --out {log_out} is a directory; a .mcap file was expected", highlight=False, markup=False)
+            raise typer.Exit(EXIT_BAD_INPUT)
+        return {files[0]: log_out}
+    directory = Path("logs") if log_out is None else log_out
+    if directory.exists() and not directory.is_dir():
+        err.print(f"error: --out {directory} is a file; give a directory or a path ending in .mcap",
+                  highlight=False, markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    targets: dict[Path, Path] = {}
+    seen: dict[str, Path] = {}
+    for f in files:
+        if f.stem in seen and seen[f.stem] != f:
+            err.print(f"error: {f} and {seen[f.stem]} would both log to {directory / (f.stem + '.mcap')}; "
+                      "solve them separately with --out", highlight=False, markup=False)
+            raise typer.Exit(EXIT_BAD_INPUT)
+        seen[f.stem] = f
+        targets[f] = directory / f"{f.stem}.mcap"
+    return targets
+
+
+def _plan_table(d: dict, title: str) -> Table:
+    ok = d["status"] == "converged"
+    style = "green" if ok else "red"
+    cost = "n/a" if d.get("cost") is None else f"{d['cost']:.6g}"
+    table = Table(title=escape(title), title_justify="left",
+                  caption=f"status [{style}]{d['status']}[/{style}] · cost {cost} · {d['iterations']} SQP iterations · "
                           f"{d['solve_time'] * 1e3:.0f} ms · backend {d['backend']}", caption_justify="left")
     for col in ("robot", "segment", "kind", "target", "start [s]", "end [s]", "duration [s]"):
-        table.add_column(col, justify="right" if "[s]" in col else "left")
+        table.add_column(escape(col), justify="right" if "[s]" in col else "left")  # "[s]" is rich markup
     for r in d["robots"]:
         for i, s in enumerate(r["segments"]):
-            table.add_row(r["name"] if i == 0 else "", s["name"], s["kind"], s["target"], f"{s['start']:.2f}",
-                          f"{s['end']:.2f}", f"{s['end'] - s['start']:.2f}", end_section=i == len(r["segments"]) - 1)
-    out.print(table)
+            table.add_row(escape(r["name"]) if i == 0 else "", escape(s["name"]), s["kind"], escape(s["target"]),
+                          f"{s['start']:.2f}", f"{s['end']:.2f}", f"{s['end'] - s['start']:.2f}",
+                          end_section=i == len(r["segments"]) - 1)
+    return table
+
+
+def _print_solution(sol, path: Path, as_json: bool, log_path: Path | None = None) -> None:
+    d = sol.to_dict()
+    if as_json:
+        if log_path is not None:
+            d["log"] = str(log_path)
+        out.print(json.dumps(d), soft_wrap=True, highlight=False, markup=False)
+        return
+    out.print(_plan_table(d, f"{path}: {d['mission']}"))
+    if log_path is not None:
+        out.print(f"log: {log_path}", highlight=False, markup=False)
     if not sol.converged:
         err.print(f"{path}: {sol.result.message}", style="red", highlight=False, markup=False)
         for line in d.get("violations", [])[:10]:
             err.print(f"  violated: {line}", highlight=False, markup=False)
+
+
+@app.command("inspect")
+def inspect_log(file: Annotated[Path, typer.Argument(help="An MCAP log written by `ntg solve`.")]) -> None:
+    """Show an MCAP log as stored: channels, message counts, time range, metadata and the plan."""
+    from ntgdsl.mcap_ import EPOCH_NS, LogFileError, inspect_mcap
+
+    try:
+        s = inspect_mcap(file)
+    except LogFileError as e:
+        _report_error(e)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    from datetime import datetime, timezone
+
+    def wall(ns: int) -> str:
+        return datetime.fromtimestamp(ns // 1_000_000_000, tz=timezone.utc).strftime("%Y-%m-%dT%H:%M:%S") + \
+            f".{ns % 1_000_000_000 // 1_000_000:03d}Z"
+
+    head = Table(title=escape(str(file)), title_justify="left", show_header=False)
+    head.add_column("key")
+    head.add_column("value")
+    head.add_row("library", s.library)
+    head.add_row("chunks", f"{s.chunks} ({s.compression})")
+    head.add_row("messages", str(s.messages))
+    head.add_row("time range", f"{wall(s.start_ns)} … {wall(s.end_ns)}")
+    head.add_row(escape("mission time [s]"), f"{s.start:.3f} … {s.end:.3f}  (t = 0 at {wall(EPOCH_NS)})")
+    head.add_row("attachments", ", ".join(f"{n} ({t}, {size} B)" for n, t, size in s.attachments) or "none")
+    out.print(head)
+
+    ch = Table(title="channels", title_justify="left")
+    for col in ("topic", "schema", "encoding", "messages"):
+        ch.add_column(col, justify="right" if col == "messages" else "left")
+    for c in s.channels:
+        ch.add_row(escape(c.topic), escape(c.schema), c.encoding, str(c.messages))
+    out.print(ch)
+
+    md = Table(title="metadata", title_justify="left")
+    md.add_column("record")
+    md.add_column("key")
+    md.add_column("value", overflow="fold")
+    for name, rec in s.metadata.items():
+        for i, (k, v) in enumerate(rec.items()):
+            lines = len(v.splitlines())
+            shown = v if len(v) <= 100 and lines <= 1 else f"({lines} line{'s' * (lines != 1)}, {len(v)} characters)"
+            md.add_row(escape(name) if i == 0 else "", escape(k), escape(shown), end_section=i == len(rec) - 1)
+    out.print(md)
+    out.print(_plan_table(s.plan, f"/plan: {s.plan.get('mission', '?')}"))
+
+
+@app.command()
+def plot(
+    file: Annotated[Path, typer.Argument(help="A mission .toml (solved first) or an MCAP log .mcap.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Image to write (.png, .pdf, .svg).")],
+    at: Annotated[Optional[str], typer.Option("--at", help="Comma-separated mission times [s] at which to mark robot "
+                                               "positions, e.g. 17.45,27.0; default: mid-mission and the end.")] = None,
+    backend: Annotated[Optional[str], typer.Option("--backend", "-b", help="QP backend for a .toml.")] = "piqp",
+) -> None:
+    """Draw a plan: paths over targets and zones, robot positions at chosen times, and the activity timeline."""
+    times = None
+    if at is not None:
+        try:
+            times = [float(x) for x in at.split(",") if x.strip()]
+        except ValueError:
+            err.print(f"error: --at: expected comma-separated times [s], e.g. 17.45,27.0; got {at!r}",
+                      highlight=False, markup=False)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+        if any(not math.isfinite(t) or t < 0 for t in times):
+            err.print(f"error: --at: times must be finite and >= 0 [s], got {at!r}", highlight=False, markup=False)
+            raise typer.Exit(EXIT_BAD_INPUT)
+    suffix = file.suffix.lower()
+    if suffix not in (".toml", ".mcap"):
+        err.print(f"error: {file}: expected a mission .toml or an MCAP log .mcap", highlight=False, markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    if output.suffix.lower() not in (".png", ".pdf", ".svg"):
+        err.print(f"error: --output {output}: expected a .png, .pdf or .svg file name", highlight=False, markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    from ntgdsl import plot as plotting
+
+    code = EXIT_OK
+    try:
+        if suffix == ".toml":
+            from ntgdsl.mission import load_mission
+            from ntgdsl.solve import solve as solve_mission
+
+            sol = solve_mission(load_mission(file), backend)
+            if not sol.converged:
+                err.print(f"{file}: {sol.result.message}; drawing the last iterate", style="red", highlight=False,
+                          markup=False)
+                code = EXIT_NO_SOLUTION
+            plotting.plot_solution(sol, output, times)
+        else:
+            from ntgdsl.mcap_ import read_mcap
+
+            plotting.plot_log(read_mcap(file), output, times)
+    except NtgError as e:  # MissionError, TemporalInconsistency, UnknownBackend, LogFileError: all bad input
+        _report_error(e)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    except OSError as e:
+        err.print(f"error: {output}: cannot write: {e.strerror or e}", highlight=False, markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    out.print(f"wrote {output}", highlight=False, markup=False)
+    raise typer.Exit(code)
+
+
+@app.command()
+def layout(
+    output: Annotated[Optional[Path], typer.Option("--output", "-o", help="File to write; default: print to stdout.")] = None,
+    mission_file: Annotated[Optional[Path], typer.Option("--mission", "-m", help="Fit the layout to this mission "
+                                                          "(.toml, or the .mcap log of one): its robots and area.")] = None,
+) -> None:
+    """Write the Foxglove/Lichtblick layout for ntg logs (3D map, SQP plots, robot speeds, log)."""
+    from ntgdsl.mcap_ import LogFileError, foxglove_layout
+
+    mission = None
+    if mission_file is not None:
+        try:
+            if mission_file.suffix.lower() == ".mcap":
+                from ntgdsl.mcap_ import inspect_mcap
+
+                mission = inspect_mcap(mission_file).mission()
+            else:
+                from ntgdsl.mission import load_mission
+
+                mission = load_mission(mission_file)
+        except (MissionError, LogFileError) as e:
+            _report_error(e)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+    text = json.dumps(foxglove_layout(mission), indent=2) + "\n"
+    if output is None:
+        out.print(text, end="", soft_wrap=True, highlight=False, markup=False)
+        return
+    try:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(text, encoding="utf-8")
+    except OSError as e:
+        err.print(f"error: {output}: cannot write: {e.strerror or e}", highlight=False, markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    out.print(f"wrote {output}", highlight=False, markup=False)
 
 
 if __name__ == "__main__":  # pragma: no cover

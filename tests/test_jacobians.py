@@ -1,0 +1,335 @@
+"""Derivatives of the NLP against central finite differences at seeded random points.
+
+Cost gradient and Hessian, every nonlinear term's Jacobian (separation, communication
+range, keep-out, and the target-region term class), and the linear rows ``tr.A``
+against an independent evaluation of the constraints they stand for.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+import pytest
+from scipy.interpolate import BSpline
+
+import missions as small
+import ntgdsl
+from ntgdsl.initial_guess import initial_guess
+from ntgdsl.terms import KeepOutTerm, SeparationTerm, TargetRegionTerm
+from ntgdsl.transcription import Transcription, transcribe
+
+H = 1e-6
+RTOL = 1e-5
+SEEDS = [0, 1, 2]
+
+
+def _tr(name: str) -> Transcription:
+    if name == "paper":
+        from pathlib import Path
+
+        m = ntgdsl.load_mission(Path(__file__).resolve().parent.parent / "missions" / "lian_murray_2003.toml")
+    else:
+        m = small.load(name)
+    return transcribe(m)
+
+
+_TR: dict[str, Transcription] = {}
+
+
+def tr_of(name: str) -> Transcription:
+    if name not in _TR:
+        _TR[name] = _tr(name)
+    return _TR[name]
+
+
+def random_point(tr: Transcription, seed: int, spread: float = 2.0) -> np.ndarray:
+    """The initial guess with coefficients moved by N(0, spread^2) [m] and durations scaled by U(0.7, 1.3)."""
+    rng = np.random.default_rng(seed)
+    v = initial_guess(tr).copy()
+    L = tr.layout
+    nc = L.T_slice.start
+    v[:nc] += rng.normal(0.0, spread, nc)
+    v[L.T_slice] *= rng.uniform(0.7, 1.3, L.n_segments)
+    assert np.all(v[L.T_slice] > 0)
+    return v
+
+
+def close(a: np.ndarray, b: np.ndarray, rtol: float = RTOL) -> None:
+    """|a - b| <= rtol * max(1, |b|) elementwise, with the worst entry in the message."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape
+    if not a.size:
+        return
+    err = np.abs(a - b) / np.maximum(1.0, np.abs(b))
+    k = np.unravel_index(int(np.argmax(err)), err.shape)
+    assert err[k] <= rtol, f"worst at {k}: {a[k]} vs {b[k]} (rel {err[k]:.2e})"
+
+
+def fd_jacobian(f, v: np.ndarray, h: float = H, columns=None) -> np.ndarray:
+    """Central differences of a vector function (fixed output size), for all or the given columns."""
+    cols = []
+    for j in (range(len(v)) if columns is None else columns):
+        e = np.zeros_like(v)
+        e[j] = h
+        cols.append((f(v + e) - f(v - e)) / (2 * h))
+    return np.stack(cols, axis=1)
+
+
+def term_fd(term, v: np.ndarray, ids: np.ndarray, h: float = H) -> np.ndarray:
+    """Central differences of ``term.values`` for the rows ``ids`` (matched by id; grids may change length)."""
+    def at(x):
+        rid, val = term.values(x)
+        pos = {int(i): k for k, i in enumerate(rid)}
+        sel = [pos.get(int(i)) for i in ids]
+        assert all(s is not None for s in sel), "a row disappeared under a tiny perturbation"
+        return val[np.array(sel, dtype=int)]
+
+    return fd_jacobian(at, v, h)
+
+
+def dense(lin, n: int) -> np.ndarray:
+    J = np.zeros((len(lin.ids), n))
+    np.add.at(J, (lin.row, lin.col), lin.val)
+    return J
+
+
+# --------------------------------------------------------------------------- cost
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("name", ["two_robots_before", "one_robot_keep_out"])
+def test_cost_gradient_and_hessian(name, seed):
+    tr = tr_of(name)
+    v = random_point(tr, seed)
+    f, g, Hu = tr.cost_derivatives(v)
+    assert f == pytest.approx(tr.cost(v), rel=1e-12)
+    g_fd = fd_jacobian(lambda x: np.array([tr.cost(x)]), v)[0]
+    close(g, g_fd)
+    Hf = Hu.toarray() + np.triu(Hu.toarray(), 1).T
+    assert np.allclose(np.tril(Hu.toarray(), -1), 0.0), "Hessian must be stored as its upper triangle"
+    H_fd = fd_jacobian(lambda x: tr.cost_derivatives(x)[1], v)
+    close(Hf, 0.5 * (H_fd + H_fd.T))
+    # convex: the exact Hessian is positive semidefinite
+    assert np.linalg.eigvalsh(Hf).min() >= -1e-8 * np.abs(Hf).max()
+
+
+def test_hessian_pattern_is_fixed():
+    tr = tr_of("two_robots_before")
+    H1 = tr.cost_derivatives(random_point(tr, 0))[2]
+    H2 = tr.cost_derivatives(random_point(tr, 1))[2]
+    assert np.array_equal(H1.indptr, H2.indptr) and np.array_equal(H1.indices, H2.indices)
+
+
+# --------------------------------------------------------------------------- nonlinear terms
+
+
+def _terms(tr: Transcription, kind: str):
+    out = [t for t in tr.terms if t.kind == kind]
+    assert out, f"mission {tr.mission.name} has no {kind} term"
+    return out[0]
+
+
+TERM_CASES = [(name, kind, seed) for name, kind in [
+    ("two_robots_range", "separation"),
+    ("two_robots_range", "communication_range"),
+    ("two_robots_equals", "separation"),
+    ("one_robot_keep_out", "keep_out"),
+] for seed in SEEDS] + [("paper", "separation", 0)]  # the paper's 310 variables: one seed
+
+
+@pytest.mark.parametrize(("name", "kind", "seed"), TERM_CASES)
+def test_term_jacobian(name, kind, seed):
+    tr = tr_of(name)
+    term = _terms(tr, kind)
+    v = random_point(tr, seed)
+    ids, vals = term.values(v)
+    assert len(ids) > 0
+    lin = term.linearize(v, ids)
+    assert np.array_equal(lin.ids, ids)
+    close(lin.value, vals, 1e-12)
+    J = dense(lin, tr.layout.n)
+    if name == "paper":  # 3 robots x many grid points: check a seeded subset of rows
+        rng = np.random.default_rng(seed)
+        sel = np.sort(rng.choice(len(ids), size=min(150, len(ids)), replace=False))
+        J, ids = J[sel], ids[sel]
+        lin_sub = term.linearize(v, ids)
+        close(dense(lin_sub, tr.layout.n), J, 1e-12)  # a subset linearizes the same
+    J_fd = term_fd(term, v, ids)
+    close(J, J_fd)
+    # the durations really enter (grid times move within segments)
+    if kind in ("separation", "communication_range"):
+        assert np.abs(J[:, tr.layout.T_slice]).max() > 0
+
+
+def test_separation_values_by_hand():
+    """Row values are d + delta - |p_i - p_j| on the grid t_k = k dt, from an independent evaluation."""
+    from ntgdsl.verify import trajectories
+    import dataclasses
+
+    tr = tr_of("two_robots_range")
+    v = random_point(tr, 5)
+    sep = _terms(tr, "separation")
+    ids, vals = sep.values(v)
+    m = tr.mission
+    sol = ntgdsl.Solution(m, tr, dataclasses.replace(_dummy_result(), v=v), 0.0)
+    trajs = trajectories(sol)
+    t = (ids % 10_000_000) * (1.0 / m.solver.separation_rate)
+    d = np.hypot(*(trajs[0].position(t) - trajs[1].position(t)).T)
+    delta = (tr.speed[0] + tr.speed[1]) / m.solver.separation_rate / 2
+    close(vals, m.mission.separation + delta - d, 1e-9)
+    horizon = max(b[-1] for b in tr.timeline.boundaries(v[tr.layout.T_slice]))
+    assert t.max() >= horizon - 1e-12
+
+
+def _dummy_result():
+    from ntgdsl.sqp import SqpResult, Status
+
+    return SqpResult(Status.CONVERGED, np.zeros(0), 0.0, 0.0, [], [], "none", 0.0)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_target_region_term_jacobian_and_hessian(seed):
+    tr = tr_of("two_robots_equals")
+    term = TargetRegionTerm(tr)
+    v = random_point(tr, seed)
+    ids, vals = term.values(v)
+    lin = term.linearize(v, ids)
+    close(dense(lin, tr.layout.n), term_fd(term, v, ids))
+    w = np.random.default_rng(seed).uniform(0, 1, len(ids))
+    r, c, hv = term.hessian(v, ids, w)
+    Hm = np.zeros((tr.layout.n, tr.layout.n))
+    np.add.at(Hm, (r, c), hv)
+    H_fd = fd_jacobian(lambda x: w @ dense(term.linearize(x, ids), tr.layout.n), v)
+    close(Hm, H_fd)
+
+
+def test_terms_present():
+    assert {t.kind for t in tr_of("two_robots_range").terms} == {"separation", "communication_range"}
+    assert [type(t) for t in tr_of("one_robot_keep_out").terms] == [KeepOutTerm]
+    assert [type(t) for t in tr_of("two_robots_equals").terms] == [SeparationTerm]
+
+
+# --------------------------------------------------------------------------- linear rows
+
+
+def _spline(tr: Transcription, c: np.ndarray) -> BSpline:
+    s = tr.mission.spline
+    from ntgdsl.verify import clamped_knots
+
+    return BSpline(clamped_knots(s.order, s.intervals, s.smoothness), c, s.order - 1)
+
+
+def represented_rows(tr: Transcription, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Independent values of the linear rows that ``tr.A`` represents, their lower/upper bounds.
+
+    Rows are found by their labels; start, continuity, input bounds and target regions are
+    evaluated from scipy B-splines of the coefficients, temporal rows from the schedule.
+    """
+    L, labels = tr.layout, tr.labels
+    m = tr.mission
+    nrow = len(labels)
+    val = np.full(nrow, np.nan)
+    lo = np.full(nrow, np.nan)
+    hi = np.full(nrow, np.nan)
+    C = v[: L.T_slice.start].reshape(L.n_segments, 2, -1)
+    T = v[L.T_slice]
+    segs = {(s.robot, s.name): s for s in tr.timeline.segments}
+    groups: dict[tuple, list[int]] = defaultdict(list)
+    for i, lab in enumerate(labels):
+        groups[(lab.kind, lab.robots, lab.segment)].append(i)
+    nf = m.solver.region_facets
+    ang = 2 * np.pi * (np.arange(nf) + 0.5) / nf
+    normals = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    targets = {t.name: t for t in m.targets}
+    for (kind, robots, segname), rows in groups.items():
+        rows = np.array(rows)
+        if kind == "start":
+            robot = m.robot(robots[0])
+            s = segs[(robot.name, segname)]
+            assert s.index == 0 and len(rows) == 2
+            val[rows] = [_spline(tr, C[s.gid, a])(0.0) for a in (0, 1)]
+            lo[rows] = hi[rows] = robot.start
+        elif kind == "continuity":
+            a_name, b_name = segname.split("->")
+            a, b = segs[(robots[0], a_name)], segs[(robots[0], b_name)]
+            assert b.index == a.index + 1 and len(rows) == 2
+            val[rows] = [_spline(tr, C[a.gid, ax])(1.0) - _spline(tr, C[b.gid, ax])(0.0) for ax in (0, 1)]
+            lo[rows] = hi[rows] = 0.0
+        elif kind.startswith("input_"):
+            _, axis, side = kind.split("_")
+            ax = "xy".index(axis)
+            robot = m.robot(robots[0])
+            s = segs[(robot.name, segname)]
+            p = C.shape[2]
+            d = _spline(tr, C[s.gid, ax]).derivative().c[: p - 1]  # control points of z'(tau)
+            assert len(rows) == p - 1
+            umax = robot.max_input[ax]
+            if side == "max":  # z'_i - umax T <= 0
+                val[rows], lo[rows], hi[rows] = d - umax * T[s.gid], -np.inf, 0.0
+            else:  # z'_i + umax T >= 0
+                val[rows], lo[rows], hi[rows] = d + umax * T[s.gid], 0.0, np.inf
+        elif kind == "target_region":
+            s = segs[(robots[0], segname)]
+            tgt = targets[s.target]
+            p = C.shape[2]
+            assert len(rows) == p * nf
+            i_idx, f_idx = np.divmod(np.arange(p * nf), nf)  # control point major, facet minor
+            pts = C[s.gid].T[i_idx]  # (p * nf, 2)
+            val[rows] = np.einsum("ka,ka->k", normals[f_idx], pts)
+            lo[rows] = -np.inf
+            hi[rows] = tgt.radius * np.cos(np.pi / nf) + normals[f_idx] @ np.asarray(tgt.position)
+    return val, lo, hi
+
+
+def node_indicators(tr: Transcription) -> list[np.ndarray]:
+    """Every time point as a 0/1 vector over durations: origin, then each robot's segment ends."""
+    G = tr.layout.n_segments
+    out = [np.zeros(G)]
+    for gids in tr.timeline.robot_segments:
+        acc = np.zeros(G)
+        for g in gids:
+            acc = acc.copy()
+            acc[g] = 1.0
+            out.append(acc)
+    return out
+
+
+@pytest.mark.parametrize("name", ["two_robots_range", "one_robot_keep_out", "two_robots_equals", "paper"])
+def test_linear_rows_match_what_they_represent(name):
+    tr = tr_of(name)
+    A = tr.A.toarray()
+    v = random_point(tr, 3)
+    val, lo, hi = represented_rows(tr, v)
+    kinds = np.array([lab.kind for lab in tr.labels])
+    known = ~np.isnan(val)
+    # every row except the temporal ones is accounted for
+    assert set(kinds[~known]) <= {"temporal"}, set(kinds[~known])
+    for kind in ("start", "continuity", "input_x_max", "input_x_min", "input_y_max", "input_y_min"):
+        assert (kinds == kind).any(), kind
+    # value, bounds and Jacobian (FD of the independent evaluation: exact for linear rows)
+    Av = A @ v
+    scale = np.maximum(1.0, np.abs(val[known]))
+    assert np.max(np.abs(Av[known] - val[known]) / scale) <= 1e-9
+    np.testing.assert_array_equal(tr.lower[known], lo[known])
+    np.testing.assert_allclose(tr.upper[known], hi[known], rtol=1e-12, atol=1e-12)
+    # (a seeded subset of columns for the paper's 310 variables, all of them for the small missions)
+    cols = np.arange(tr.layout.n)
+    if tr.layout.n > 200:
+        cols = np.sort(np.random.default_rng(0).choice(cols, 60, replace=False))
+        cols = np.union1d(cols, np.arange(tr.layout.T_slice.start, tr.layout.n))
+    J_fd = fd_jacobian(lambda x: represented_rows(tr, x)[0][known], v, h=1e-3, columns=cols)
+    close(A[known][:, cols], J_fd, 1e-6)
+    # temporal rows: each is t_b - t_a for two of the mission's time points, on durations only
+    nodes = node_indicators(tr)
+    T_cols = np.arange(tr.layout.T_slice.start, tr.layout.n)
+    for r in np.flatnonzero(kinds == "temporal"):
+        row = A[r]
+        assert np.all(row[: tr.layout.T_slice.start] == 0.0)
+        coef = row[T_cols]
+        assert any(np.array_equal(coef, nb - na) for na in nodes for nb in nodes), tr.labels[r]
+        assert tr.lower[r] <= tr.upper[r]
+    if name == "two_robots_equals":
+        # the equals relation gives equality rows on durations: both strikes start and end together
+        eq = (kinds == "temporal") & (tr.lower == tr.upper)
+        assert eq.sum() >= 1

@@ -1,0 +1,206 @@
+"""End-to-end solves: the paper's mission on three backends, every mission file, an infeasible mission, the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import missions as small
+import ntgdsl
+from cli.main import app
+from ntgdsl.sqp import Status
+from ntgdsl.verify import trajectories, verify
+
+REPO = Path(__file__).resolve().parent.parent
+MISSION_FILES = sorted((REPO / "missions").glob("*.toml"))
+PAPER = REPO / "missions" / "lian_murray_2003.toml"
+BACKENDS = ["osqp", "piqp", "cvxpy"]
+
+runner = CliRunner()
+_CACHE: dict[tuple[str, str], ntgdsl.Solution] = {}
+
+
+def solve_file(path: Path, backend: str) -> ntgdsl.Solution:
+    """Solve a mission file once per test session and backend."""
+    key = (str(path), backend)
+    if key not in _CACHE:
+        _CACHE[key] = ntgdsl.solve(ntgdsl.load_mission(path), backend=backend)
+    return _CACHE[key]
+
+
+def schedule(sol: ntgdsl.Solution) -> dict[str, tuple[float, float]]:
+    """'robot.activity' -> (start, end) [s]."""
+    return {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in sol.robots() for s in rp.segments
+            if s.kind == "action"}
+
+
+def assert_merit_monotone(sol: ntgdsl.Solution) -> None:
+    """The merit never increases between consecutive accepted iterations with the same penalty weight."""
+    acc = [it for it in sol.result.history if it.accepted]
+    assert acc, "no accepted iteration"
+    for a, b in zip(acc, acc[1:]):
+        if a.penalty == b.penalty:
+            assert b.merit <= a.merit + 1e-12 * max(1.0, abs(a.merit)), (a, b)
+    for it in sol.result.history:
+        if it.accepted:
+            assert it.actual >= 0 and it.ratio > 0
+
+
+# --------------------------------------------------------------------------- the paper's mission
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_paper_mission(backend):
+    sol = solve_file(PAPER, backend)
+    assert sol.status is Status.CONVERGED, (sol.result.message, sol.result.violations[:3])
+    rep = verify(sol)
+    assert rep.ok, str(rep)
+    assert sol.result.backend == backend
+    assert 1 <= sol.iterations <= sol.mission.solver.max_iterations
+    assert sol.iterations == len(sol.result.history)
+    assert_merit_monotone(sol)
+    # the schedule meets both relations
+    sch = schedule(sol)
+    margin = sol.mission.mission.temporal_margin
+    assert sch["uav2.strike_b"][1] + margin <= sch["uav1.look_b"][0] + 1e-6
+    assert sch["uav1.strike_c"][0] == pytest.approx(sch["uav3.strike_c"][0], abs=1e-6)
+    assert sch["uav1.strike_c"][1] == pytest.approx(sch["uav3.strike_c"][1], abs=1e-6)
+    # every action at least its min_duration
+    for robot in sol.mission.robots:
+        for act in robot.activities:
+            s, e = sch[f"{robot.name}.{act.name}"]
+            assert e - s >= act.min_duration - 1e-6
+
+
+def test_paper_costs_agree_across_backends():
+    costs = {b: solve_file(PAPER, b).cost for b in BACKENDS}
+    ref = costs["piqp"]
+    for b, c in costs.items():
+        assert c == pytest.approx(ref, rel=1e-4), costs
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_paper_separation_holds_between_samples(backend):
+    """A 1 kHz scan finds no violation hiding between the solver's 20 Hz separation samples."""
+    sol = solve_file(PAPER, backend)
+    d = sol.mission.mission.separation
+    trajs = trajectories(sol)
+    t20 = np.arange(0.0, sol.horizon + 1.0, 1.0 / sol.mission.solver.separation_rate)
+    t1k = np.arange(0.0, sol.horizon + 1.0, 1e-3)
+    for i in range(len(trajs)):
+        for j in range(i + 1, len(trajs)):
+            d20 = np.hypot(*(trajs[i].position(t20) - trajs[j].position(t20)).T)
+            # dense scan, around the closest approach on the coarse grid and everywhere
+            tc = t20[np.argmin(d20)]
+            near = t1k[np.abs(t1k - tc) <= 1.0]
+            dn = np.hypot(*(trajs[i].position(near) - trajs[j].position(near)).T)
+            assert dn.min() >= d - 1e-6, (trajs[i].robot, trajs[j].robot, near[np.argmin(dn)], dn.min())
+            d1k = np.hypot(*(trajs[i].position(t1k) - trajs[j].position(t1k)).T)
+            assert d1k.min() >= d - 1e-6, (trajs[i].robot, trajs[j].robot, t1k[np.argmin(d1k)], d1k.min())
+
+
+# --------------------------------------------------------------------------- all mission files
+
+
+@pytest.mark.parametrize("path", MISSION_FILES, ids=[p.stem for p in MISSION_FILES])
+def test_mission_file_solves_and_verifies(path):
+    sol = solve_file(path, "piqp")
+    assert sol.converged, (sol.result.message, sol.result.violations[:3])
+    rep = verify(sol)
+    assert rep.ok, str(rep)
+    assert sol.iterations <= sol.mission.solver.max_iterations
+    assert_merit_monotone(sol)
+
+
+def test_there_are_mission_files():
+    assert PAPER in MISSION_FILES
+
+
+# --------------------------------------------------------------------------- small missions
+
+
+@pytest.mark.parametrize("name", list(small.FEASIBLE))
+def test_small_missions(name):
+    sol = ntgdsl.solve(small.load(name), backend="piqp")
+    assert sol.converged, (sol.result.message, sol.result.violations[:3])
+    assert verify(sol).ok, str(verify(sol))
+    assert sol.iterations <= sol.mission.solver.max_iterations
+    assert_merit_monotone(sol)
+    assert sol.result.violations == []
+    assert sol.result.violation <= sol.mission.solver.feasibility_tolerance
+
+
+def test_iteration_limit_is_respected():
+    text = small.two_robots_equals().replace('backend = "piqp"', 'backend = "piqp"\nmax_iterations = 2')
+    sol = ntgdsl.solve(ntgdsl.loads_mission(text))
+    assert sol.iterations <= 2
+    assert sol.status is Status.ITERATION_LIMIT
+
+
+# --------------------------------------------------------------------------- infeasible
+
+
+@pytest.fixture(scope="module")
+def infeasible_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("missions") / "infeasible_separation.toml"
+    path.write_text(small.infeasible_separation())
+    return path
+
+
+def test_infeasible_mission_is_reported():
+    m = small.load("infeasible_separation")
+    ntgdsl.check_temporal(m)  # the timing alone is fine
+    sol = ntgdsl.solve(m, backend="piqp")
+    assert sol.status is Status.INFEASIBLE
+    assert not sol.converged
+    assert sol.result.violations
+    first = sol.result.violations[0]
+    assert "separation" in first and "r1" in first and "r2" in first
+    assert sol.result.violation > sol.mission.solver.feasibility_tolerance
+    rep = verify(sol)
+    assert not rep["separation"].ok and set(rep["separation"].robots) == {"r1", "r2"}
+    d = sol.to_dict()
+    assert d["status"] == "infeasible" and d["violations"] == sol.result.violations
+    assert sol.iterations <= sol.mission.solver.max_iterations
+
+
+def test_cli_infeasible_exits_1_without_traceback(infeasible_file):
+    r = runner.invoke(app, ["solve", str(infeasible_file)])
+    assert r.exit_code == 1, r.output
+    assert r.exception is None or isinstance(r.exception, SystemExit)
+    assert "Traceback" not in r.output
+    assert "separation" in r.output and "infeasible" in r.output
+
+
+def test_cli_json_lines(tmp_path, infeasible_file):
+    files = []
+    for name in ("one_robot_one_target", "two_robots_before"):
+        p = tmp_path / f"{name}.toml"
+        p.write_text(small.FEASIBLE[name]())
+        files.append(p)
+    r = runner.invoke(app, ["solve", "--json", *map(str, files)])
+    assert r.exit_code == 0, r.output
+    lines = [ln for ln in r.stdout.splitlines() if ln.strip()]
+    assert len(lines) == 2
+    for line, path in zip(lines, files):
+        d = json.loads(line)
+        for key in ("mission", "status", "cost", "iterations", "solve_time", "backend", "robots"):
+            assert key in d, key
+        assert d["mission"] == path.stem and d["status"] == "converged" and d["backend"] == "piqp"
+        assert isinstance(d["cost"], float) and d["cost"] > 0 and d["iterations"] >= 1 and d["solve_time"] > 0
+        for robot in d["robots"]:
+            assert robot["name"] and robot["segments"]
+            for s in robot["segments"]:
+                assert set(s) >= {"name", "kind", "activity", "target", "start", "end"}
+                assert s["kind"] in ("transit", "action") and s["end"] > s["start"]
+    # a failing mission among them: exit 1, its line says infeasible and lists violations
+    r = runner.invoke(app, ["solve", "--json", str(files[0]), str(infeasible_file)])
+    assert r.exit_code == 1
+    assert "Traceback" not in r.output
+    objs = [json.loads(ln) for ln in r.stdout.splitlines() if ln.strip()]
+    assert [o["status"] for o in objs] == ["converged", "infeasible"]
+    assert any("separation" in v for v in objs[1]["violations"])

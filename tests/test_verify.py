@@ -1,0 +1,337 @@
+"""The independent checker ntgdsl.verify: passes on solved missions, catches every kind of corruption."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+import missions as small
+import ntgdsl
+from ntgdsl.mission import ALLEN_RELATIONS
+from ntgdsl.temporal import relation_holds
+from ntgdsl.verify import INPUT_CHECKERS, Report, allen_excess, clamped_knots, time_grid, trajectories, verify
+from ntgdsl.bspline import SplineBasis
+
+GAPS_MISSION = small.two_robots_before().replace(
+    'second = "r2.look"', 'second = "r2.look"\nmin_gap = 2.0\nmax_gap = 6.0').replace(
+    'name = "two_robots_before"', 'name = "two_robots_gaps"')
+
+
+@pytest.fixture(scope="module")
+def solved():
+    """Converged piqp solutions of the small missions, by name (solved once per module)."""
+    cache: dict[str, ntgdsl.Solution] = {}
+
+    def get(name: str) -> ntgdsl.Solution:
+        if name not in cache:
+            m = ntgdsl.loads_mission(GAPS_MISSION) if name == "gaps" else small.load(name)
+            sol = ntgdsl.solve(m, backend="piqp")
+            assert sol.converged, (name, sol.result.message, sol.result.violations[:3])
+            cache[name] = sol
+        return cache[name]
+
+    return get
+
+
+def corrupt(sol: ntgdsl.Solution, edit) -> ntgdsl.Solution:
+    """A copy of ``sol`` whose variables ``v`` were changed by ``edit(v, transcription)``."""
+    v = sol.result.v.copy()
+    edit(v, sol.transcription)
+    return dataclasses.replace(sol, result=dataclasses.replace(sol.result, v=v))
+
+
+def seg(sol: ntgdsl.Solution, robot: str, name: str) -> int:
+    """Global id of a robot's segment by name."""
+    return next(s.gid for s in sol.transcription.timeline.segments if s.robot == robot and s.name == name)
+
+
+def failed_names(rep: Report) -> set[str]:
+    return {c.name for c in rep.failed}
+
+
+# --------------------------------------------------------------------------- passes
+
+
+@pytest.mark.parametrize("name", [*small.FEASIBLE, "gaps"])
+def test_passes_on_converged_solutions(solved, name):
+    rep = verify(solved(name))
+    assert rep.ok, str(rep)
+    assert rep.max_violation == 0.0
+    assert "OK" in str(rep)
+    expected = {"durations", "start", "continuity", "input_bounds", "target_region", "min_duration"}
+    assert expected <= {c.name for c in rep.checks}
+
+
+def test_checks_present_when_applicable(solved):
+    assert "keep_out" in verify(solved("one_robot_keep_out"))
+    assert "keep_out" not in verify(solved("one_robot_one_target"))
+    rep = verify(solved("two_robots_range"))
+    for name in ("separation", "communication_range", "earliest_start", "latest_end"):
+        assert name in rep
+    assert "relations" in verify(solved("two_robots_equals"))
+    assert "relation_gaps" in verify(solved("gaps"))
+    with pytest.raises(KeyError, match="keep_out"):
+        verify(solved("one_robot_one_target")).check("keep_out")
+
+
+def test_does_not_use_the_transcription_evaluation(solved, monkeypatch):
+    """verify rebuilds the curves itself: break positions(), the rows and the terms and it still passes."""
+    sol = solved("two_robots_equals")
+    tr = sol.transcription
+
+    def boom(*a, **k):
+        raise AssertionError("verify must not call the transcription's evaluation")
+
+    monkeypatch.setattr(tr, "positions", boom)
+    monkeypatch.setattr(tr, "cost", boom)
+    monkeypatch.setattr(tr, "linear_violation", boom)
+    monkeypatch.setattr(tr, "A", None)
+    monkeypatch.setattr(tr, "terms", [])
+    monkeypatch.setattr(tr.basis, "collocation", boom)
+    assert verify(sol).ok
+
+
+def test_knots_and_grid(solved):
+    for k, l, m in [(6, 4, 3), (4, 1, 1), (5, 3, 4), (2, 5, 1)]:
+        np.testing.assert_allclose(clamped_knots(k, l, m), SplineBasis(k, l, m).knots, rtol=0, atol=1e-15)
+    sol = solved("two_robots_before")
+    trajs = trajectories(sol)
+    grid = time_grid(trajs, 50.0)
+    horizon = sol.horizon
+    assert grid[0] == 0.0 and grid[-1] == pytest.approx(horizon)
+    assert len(grid) >= 50.0 * horizon
+    assert np.max(np.diff(grid)) <= 1 / 50.0 + 1e-12
+    for rp in sol.robots():
+        for s in rp.segments:
+            assert np.min(np.abs(grid - s.end)) == 0.0
+    # the rebuilt curves agree with the solution's own sampling
+    t = np.linspace(0, horizon + 1.0, 301)
+    samp = sol.sample(t)
+    for traj in trajs:
+        p, vel = traj.position(t), traj.velocity(t)
+        np.testing.assert_allclose(p[:, 0], samp[traj.robot]["x"], atol=1e-9)
+        np.testing.assert_allclose(p[:, 1], samp[traj.robot]["y"], atol=1e-9)
+        np.testing.assert_allclose(vel[:, 0], samp[traj.robot]["vx"], atol=1e-9)
+        np.testing.assert_allclose(vel[:, 1], samp[traj.robot]["vy"], atol=1e-9)
+
+
+# --------------------------------------------------------------------------- catches
+
+
+def test_start_moved(solved):
+    sol = solved("one_robot_one_target")
+    g = seg(sol, "r1", "to_look")
+    bad = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.cols(g).x[0], v[tr.layout.cols(g).x[0]] + 1.0))
+    rep = verify(bad)
+    assert not rep.ok
+    c = rep["start"]
+    assert not c.ok and c.worst == pytest.approx(1.0, abs=1e-9) and c.robots == ("r1",)
+    assert rep["continuity"].ok and rep["target_region"].ok
+    assert rep.max_violation >= 1.0 - 1e-9
+    assert "FAIL" in str(rep) and "start" in str(rep)
+
+
+def test_continuity_broken(solved):
+    sol = solved("one_robot_keep_out")
+    g = seg(sol, "r1", "to_look1")
+    bad = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.cols(g).y[-1], v[tr.layout.cols(g).y[-1]] - 0.5))
+    rep = verify(bad)
+    c = rep["continuity"]
+    assert not c.ok and c.worst == pytest.approx(0.5, abs=1e-9)
+    assert c.where == "to_look1->look1" and c.robots == ("r1",)
+    assert rep["start"].ok
+
+
+def test_input_bound_exceeded(solved):
+    sol = solved("one_robot_one_target")
+    g = seg(sol, "r1", "to_look")
+    bad = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), 0.5 * v[tr.layout.T(g)]))
+    rep = verify(bad)
+    c = rep["input_bounds"]
+    assert not c.ok and c.unit == "m/s" and c.where == "to_look"
+    # the solution rides the 3 m/s bound; halving the duration doubles the speed
+    assert c.worst == pytest.approx(3.0, rel=1e-3)
+    assert rep["start"].ok and rep["continuity"].ok
+
+
+def test_input_bound_relative_tolerance(solved):
+    sol = solved("one_robot_one_target")
+    g = seg(sol, "r1", "to_look")
+    tiny = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), v[tr.layout.T(g)] * (1 - 1e-8)))
+    assert verify(tiny)["input_bounds"].ok
+    more = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), v[tr.layout.T(g)] * (1 - 1e-4)))
+    assert not verify(more)["input_bounds"].ok
+
+
+def test_target_region_left(solved):
+    sol = solved("one_robot_one_target")
+    g = seg(sol, "r1", "look")
+
+    def edit(v, tr):
+        c = tr.layout.cols(g).x
+        v[c[len(c) // 2]] += 20.0
+
+    rep = verify(corrupt(sol, edit))
+    c = rep["target_region"]
+    assert not c.ok and c.where == "look" and c.worst > 0.5
+    assert rep["start"].ok and rep["continuity"].ok
+
+
+def test_keep_out_entered(solved):
+    sol = solved("one_robot_keep_out")
+    g = seg(sol, "r1", "to_look2")
+    zone = sol.mission.zones[0]
+
+    def edit(v, tr):
+        c = tr.layout.cols(g)
+        mid = slice(3, len(c.x) - 3)
+        v[c.x[mid]] = zone.center[0]
+        v[c.y[mid]] = zone.center[1]
+
+    rep = verify(corrupt(sol, edit))
+    c = rep["keep_out"]
+    assert not c.ok and c.where == "to_look2" and c.robots == ("r1",)
+    assert c.worst == pytest.approx(zone.radius, abs=0.05)  # (nearly) at the centre
+    assert "z1" in c.detail
+
+
+def test_separation_violated(solved):
+    sol = solved("two_robots_equals")
+    g1, g2 = seg(sol, "r1", "strike"), seg(sol, "r2", "strike")
+
+    def edit(v, tr):
+        a, b = tr.layout.cols(g1), tr.layout.cols(g2)
+        v[b.x], v[b.y] = v[a.x], v[a.y]  # r2 on top of r1 during the strike
+
+    rep = verify(corrupt(sol, edit))
+    c = rep["separation"]
+    assert not c.ok and set(c.robots) == {"r1", "r2"}
+    assert c.worst == pytest.approx(sol.mission.mission.separation, abs=1e-6)  # distance 0
+    assert "strike" in c.where and c.time is not None
+
+
+def test_communication_range_exceeded(solved):
+    sol = solved("two_robots_range")
+    g = seg(sol, "r2", "look")
+
+    def edit(v, tr):
+        c = tr.layout.cols(g)
+        v[c.x[-1]] -= 10.0  # r2 ends (and parks) 10 m further away
+
+    rep = verify(corrupt(sol, edit))
+    c = rep["communication_range"]
+    assert not c.ok and set(c.robots) == {"r1", "r2"}
+    assert "parked" in c.detail
+    assert not rep["target_region"].ok
+
+
+def test_equals_broken(solved):
+    sol = solved("two_robots_equals")
+    g = seg(sol, "r1", "strike")
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), v[tr.layout.T(g)] + 0.5)))
+    c = rep["relations"]
+    assert not c.ok and c.worst == pytest.approx(0.5, abs=1e-6)
+    assert "equals" in c.detail and "X.end = Y.end" in c.detail
+    # equality tolerance is 1e-6 s
+    ok = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), v[tr.layout.T(g)] + 1e-8))
+    assert verify(ok)["relations"].ok
+    assert not verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), v[tr.layout.T(g)] + 1e-5)))["relations"].ok
+
+
+def test_before_broken(solved):
+    sol = solved("two_robots_before")
+    g = seg(sol, "r1", "to_strike")
+    sched = {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in sol.robots() for s in rp.segments if s.kind == "action"}
+    late = sched["r2.look"][0] - sched["r1.strike"][1] + 1.0  # r1 ends 1 s - margin after r2 starts
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), v[tr.layout.T(g)] + late)))
+    c = rep["relations"]
+    assert not c.ok and "before" in c.detail
+    assert c.worst == pytest.approx(1.0 + sol.mission.mission.temporal_margin, abs=1e-6)
+
+
+def test_min_duration_broken(solved):
+    sol = solved("one_robot_one_target")
+    g = seg(sol, "r1", "look")
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), 0.4)))
+    c = rep["min_duration"]
+    assert not c.ok and c.worst == pytest.approx(0.6, abs=1e-9) and c.where == "look"
+
+
+def test_negative_duration(solved):
+    sol = solved("one_robot_one_target")
+    g = seg(sol, "r1", "look")
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), -0.1)))
+    assert not rep["durations"].ok and rep["durations"].worst == pytest.approx(0.1)
+
+
+def test_earliest_start_and_latest_end(solved):
+    sol = solved("two_robots_range")
+    gt, ga = seg(sol, "r2", "to_look"), seg(sol, "r2", "look")
+    early = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(gt), v[tr.layout.T(gt)] - 1.0))
+    c = verify(early)["earliest_start"]
+    assert not c.ok and c.worst == pytest.approx(1.0, abs=1e-6)
+    late = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(ga), 40.0))
+    c = verify(late)["latest_end"]
+    assert not c.ok and c.worst == pytest.approx(sol.robots()[1].segments[1].start + 40.0 - 30.0, abs=1e-6)
+
+
+def test_relation_gaps(solved):
+    sol = solved("gaps")
+    g = seg(sol, "r2", "to_look")
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), v[tr.layout.T(g)] + 10.0)))
+    c = rep["relation_gaps"]
+    assert not c.ok and "max_gap" in c.detail
+    g1 = seg(sol, "r1", "strike")
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g1), v[tr.layout.T(g1)] + 1.0)))
+    assert not rep["relation_gaps"].ok and "min_gap" in rep["relation_gaps"].detail
+    assert not rep["relations"].ok  # min_gap replaces the margin of 'before'
+
+
+def test_unknown_dynamics_is_skipped(solved, monkeypatch):
+    monkeypatch.delitem(INPUT_CHECKERS, "single_integrator")
+    rep = verify(solved("two_robots_before"))
+    skipped = [c for c in rep.checks if c.skipped]
+    assert {c.robots for c in skipped} == {("r1",), ("r2",)}
+    assert all(c.ok and c.name == "input_bounds" for c in skipped)
+    assert rep.ok and "skip" in str(rep)
+
+
+# --------------------------------------------------------------------------- Allen definitions
+
+
+def test_allen_relations_are_jointly_exhaustive_and_pairwise_disjoint():
+    """On integer intervals with margin 1/2, exactly one of the thirteen relations holds (and agrees with
+    the library's own reading)."""
+    pts = range(5)
+    for xs, xe, ys, ye in itertools.product(pts, repeat=4):
+        if xe <= xs or ye <= ys:
+            continue
+        x, y = (float(xs), float(xe)), (float(ys), float(ye))
+        holds = [r for r in ALLEN_RELATIONS if allen_excess(r, x, y, 0.5)[0] <= 1e-6]
+        assert len(holds) == 1, (x, y, holds)
+        assert relation_holds(holds[0], x, y, 0.5)
+
+
+@pytest.mark.parametrize(("relation", "x", "y"), [
+    ("before", (0, 1), (2, 3)), ("after", (2, 3), (0, 1)), ("meets", (0, 1), (1, 2)), ("met_by", (1, 2), (0, 1)),
+    ("overlaps", (0, 2), (1, 3)), ("overlapped_by", (1, 3), (0, 2)), ("starts", (0, 1), (0, 2)),
+    ("started_by", (0, 2), (0, 1)), ("during", (1, 2), (0, 3)), ("contains", (0, 3), (1, 2)),
+    ("finishes", (1, 2), (0, 2)), ("finished_by", (0, 2), (1, 2)), ("equals", (0, 2), (0, 2)),
+])
+def test_allen_textbook_examples(relation, x, y):
+    assert allen_excess(relation, x, y, 0.5)[0] <= 0
+    # a margin larger than every gap breaks each strict relation; equalities need |a - b| <= 1e-6
+    if relation not in ("meets", "met_by", "equals"):
+        assert allen_excess(relation, x, y, 1.5)[0] == pytest.approx(0.5)
+    else:
+        assert allen_excess(relation, x, (y[0] + 1e-3, y[1] + 1e-3), 0.5)[0] == pytest.approx(1e-3)
+
+
+def test_min_gap_replaces_margin():
+    assert allen_excess("before", (0, 1), (1.5, 2), 0.1, min_gap=1.0)[0] == pytest.approx(0.5)
+    assert allen_excess("after", (3, 4), (0, 1), 0.1, min_gap=1.0)[0] == pytest.approx(-1.0)
+    assert math.isfinite(allen_excess("equals", (0, 1), (0, 1), 0.1, min_gap=5.0)[0])
