@@ -43,7 +43,7 @@ def main() -> None:
             table.add_row(mission.name, backend, sol.status.value, f"{statistics.median(times) * 1e3:.1f}",
                           f"{min(times) * 1e3:.0f}–{max(times) * 1e3:.0f}", str(sol.iterations), f"{qp_share:.0%}",
                           f"{sol.cost:.6f}", f"{verify(sol).max_violation:.1e}")
-    Console().print(table)
+    Console(width=180).print(table)
 
 
 if __name__ == "__main__":

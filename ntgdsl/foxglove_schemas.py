@@ -18,7 +18,6 @@ a quaternion ``{x, y, z, w}`` with ``w = 1`` is the identity (a zero quaternion 
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 Schema = dict[str, Any]
@@ -352,8 +351,7 @@ def foxglove_schema(name: str) -> Schema:
         build = _BUILDERS[name]
     except KeyError:
         raise KeyError(f"unknown Foxglove schema '{name}' (known: {', '.join(sorted(_BUILDERS))})") from None
-    s = build()
-    s = copy.deepcopy(s)
+    s = build()  # a fresh dict each call
     s["$comment"] = _COMMENT
     return s
 

@@ -45,8 +45,11 @@ Metadata records ``mission`` (``name``, ``source``, ``toml``), ``solver`` (``bac
 ``horizon``); all values are strings. The mission file is attached (its file name,
 ``application/toml``).
 
-Non-finite floats (JSON has none) are written as ``null``; the schemas allow it where it
-can occur.
+JSON has no inf or NaN: a field whose value is not finite is left out of its message (the
+``ntg.*`` schemas do not require the float fields where that can happen: ``cost`` and
+``max_violation`` of ``/plan``, the float fields of ``/solver/iterations``). Every schema
+field has a single ``type`` (or, for Foxglove enums, numeric ``oneOf`` constants), which is
+all the viewer's JSON Schema reader accepts.
 """
 
 from __future__ import annotations
@@ -60,7 +63,7 @@ import secrets
 from dataclasses import dataclass, field
 from importlib import metadata as importlib_metadata
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterator
+from typing import TYPE_CHECKING, Any, BinaryIO, Iterator
 
 import numpy as np
 
@@ -104,7 +107,7 @@ _TIME = {
     "required": ["sec", "nsec"],
     "description": "Log time of the message",
 }
-_NUM_OR_NULL = {"type": ["number", "null"]}
+_NUM = {"type": "number"}  # one type name per field: the viewer's JSON Schema reader rejects type lists
 _DRAFT = "https://json-schema.org/draft/2020-12/schema"
 
 PLAN_SCHEMA: dict[str, Any] = {
@@ -118,11 +121,11 @@ PLAN_SCHEMA: dict[str, Any] = {
         "source": {"type": "string", "description": "Mission file the plan was solved from"},
         "status": {"type": "string", "enum": ["converged", "infeasible", "iteration_limit", "backend_error"]},
         "message": {"type": "string"},
-        "cost": _NUM_OR_NULL,
+        "cost": _NUM,
         "iterations": {"type": "integer", "minimum": 0},
         "solve_time": {"type": "number", "description": "[s]"},
         "backend": {"type": "string"},
-        "max_violation": {**_NUM_OR_NULL, "description": "[m]"},
+        "max_violation": {**_NUM, "description": "[m]"},
         "horizon": {"type": "number", "description": "Time the last robot finishes [s]"},
         "robots": {
             "type": "array",
@@ -151,8 +154,8 @@ PLAN_SCHEMA: dict[str, Any] = {
         },
         "violations": {"type": "array", "items": {"type": "string"}, "description": "Only when not converged"},
     },
-    "required": ["timestamp", "mission", "source", "status", "message", "cost", "iterations", "solve_time", "backend",
-                 "max_violation", "horizon", "robots"],
+    "required": ["timestamp", "mission", "source", "status", "message", "iterations", "solve_time", "backend",
+                 "horizon", "robots"],
 }
 
 ROBOT_STATE_SCHEMA: dict[str, Any] = {
@@ -183,24 +186,23 @@ SQP_ITERATION_SCHEMA: dict[str, Any] = {
         "timestamp": _TIME,
         "index": {"type": "integer", "minimum": 0, "description": "Position in the history (log time = epoch + index µs)"},
         "k": {"type": "integer", "minimum": 0, "description": "SQP iteration number"},
-        "cost": _NUM_OR_NULL,
-        "violation": {**_NUM_OR_NULL, "description": "Largest constraint violation [m]"},
-        "merit": _NUM_OR_NULL,
-        "penalty": _NUM_OR_NULL,
-        "trust_radius": _NUM_OR_NULL,
-        "step": _NUM_OR_NULL,
-        "predicted": _NUM_OR_NULL,
-        "actual": _NUM_OR_NULL,
-        "ratio": _NUM_OR_NULL,
+        "cost": _NUM,
+        "violation": {**_NUM, "description": "Largest constraint violation [m]"},
+        "merit": _NUM,
+        "penalty": _NUM,
+        "trust_radius": _NUM,
+        "step": _NUM,
+        "predicted": _NUM,
+        "actual": _NUM,
+        "ratio": _NUM,
         "accepted": {"type": "boolean"},
         "qp_status": {"type": "string"},
         "qp_iterations": {"type": "integer", "minimum": 0},
-        "qp_time": {**_NUM_OR_NULL, "description": "[s]"},
-        "build_time": {**_NUM_OR_NULL, "description": "[s]"},
+        "qp_time": {**_NUM, "description": "[s]"},
+        "build_time": {**_NUM, "description": "[s]"},
         "rows": {"type": "integer", "minimum": 0},
     },
-    "required": ["timestamp", "index", "k", "cost", "violation", "merit", "penalty", "trust_radius", "step", "accepted",
-                 "qp_status", "qp_iterations", "qp_time"],
+    "required": ["timestamp", "index", "k", "accepted", "qp_status", "qp_iterations", "rows"],
 }
 
 
@@ -224,10 +226,14 @@ def _stamp(ns: int) -> dict[str, int]:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
+def _finite_or_not_float(v: Any) -> bool:
+    return not isinstance(v, (float, np.floating)) or math.isfinite(float(v))
+
+
 def _jsonable(v: Any) -> Any:
-    """Plain JSON types; non-finite floats -> None."""
+    """Plain JSON types; a dict entry whose value is a non-finite float is left out (None in lists)."""
     if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
+        return {str(k): _jsonable(x) for k, x in v.items() if _finite_or_not_float(x)}
     if isinstance(v, (list, tuple)):
         return [_jsonable(x) for x in v]
     if isinstance(v, np.ndarray):
@@ -619,7 +625,7 @@ class McapLog(McapSummary):
         return [((ns - EPOCH_NS) / 1e9, m["message"]) for ns, m in self.messages_by_topic.get("/log", [])]
 
 
-def _open_reader(path: Path):  # noqa: ANN202 - mcap's reader type
+def _open_reader(path: Path) -> BinaryIO:
     if not path.exists():
         raise LogFileError(f"{path}: no such file")
     if path.is_dir():
@@ -627,7 +633,7 @@ def _open_reader(path: Path):  # noqa: ANN202 - mcap's reader type
     return path.open("rb")
 
 
-def _summary(path: Path, f: Any) -> tuple[McapSummary, Any]:
+def _summary(path: Path, f: Any) -> McapSummary:
     from mcap.reader import make_reader
 
     try:
@@ -655,7 +661,7 @@ def _summary(path: Path, f: Any) -> tuple[McapSummary, Any]:
         raise LogFileError(f"{path}: no /plan message; not an ntg log")
     return McapSummary(path, header.profile, header.library, channels, int(stats.message_start_time),
                        int(stats.message_end_time), metadata, attachments, plan,
-                       chunks=len(summary.chunk_indexes), compression=compression), reader
+                       chunks=len(summary.chunk_indexes), compression=compression)
 
 
 def inspect_mcap(path: str | os.PathLike[str]) -> McapSummary:
@@ -668,8 +674,7 @@ def inspect_mcap(path: str | os.PathLike[str]) -> McapSummary:
     """
     path = Path(path)
     with _open_reader(path) as f:
-        s, _ = _summary(path, f)
-    return s
+        return _summary(path, f)
 
 
 def iter_messages(path: str | os.PathLike[str]) -> Iterator[tuple[str, str, dict[str, Any], int, dict[str, Any]]]:

@@ -113,7 +113,7 @@ class SolverSettings(_Model):
 
     backend: str = Field("piqp", description="QP backend (see `ntg backends`); piqp by default, see README for why not osqp.")
     max_iterations: int = Field(60, description="SQP iteration limit.")
-    tolerance: float = Field(1e-7, description="Relative tolerance on the step and on the merit decrease.")
+    tolerance: float = Field(1e-6, description="Relative tolerance on the step and on the merit decrease.")
     feasibility_tolerance: float = Field(1e-4, description="Largest constraint violation accepted as feasible [m].")
     trust_radius: float = Field(20.0, description="Initial trust radius on coefficient steps [m].")
     penalty: float = Field(100.0, description="Initial l1 penalty weight on constraint violation.")
@@ -456,8 +456,11 @@ def _semantic_problems(m: Mission) -> list[Problem]:
             add(f"{base}.start", f"start {list(r.start)} is inside keep-out zone '{z}'")
         if not r.activities:
             add(f"{base}.activities", f"robot '{r.name}' needs at least one activity")
+        names = {a.name for a in r.activities}
         for j, a in enumerate(r.activities):
             ap = f"{base}.activities[{j}]"
+            if a.name.startswith("to_") and a.name[3:] in names:
+                add(f"{ap}.name", f"'{a.name}' is the name of the transit to '{a.name[3:]}'; choose another name")
             if a.target not in target_names:
                 add(f"{ap}.target", f"unknown target '{a.target}' (declared: {declared})")
             if a.min_duration < 0:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
@@ -186,8 +187,6 @@ def _draw_map(ax: Axes, plan: dict[str, Any], mission: Mission | None, states: d
         for i, rb in enumerate(mission.robots):
             c = colors.get(rb.name, "black")
             ax.plot(*rb.start, marker="s", ms=9, color=c, mec="black", zorder=5)
-            ax.annotate(f"{rb.name} base", rb.start, xytext=(0, -13), textcoords="offset points", ha="center",
-                        va="top", fontsize=9, color=c, zorder=6)
 
     # positions at the chosen times
     sep = mission.mission.separation if mission is not None else 0.0
@@ -207,12 +206,23 @@ def _draw_map(ax: Axes, plan: dict[str, Any], mission: Mission | None, states: d
     _set_limits(ax, mission, states)
     ax.figure.canvas.draw()  # fix the limits so labels can be placed in screen space
     labels_at = [] if mission is None else [(t.position[0] + t.radius, t.position[1] + t.radius) for t in mission.targets]
-    _place_labels(ax, marks, states, colors, labels_at)
+    items: list[_Label] = []
+    if mission is not None:
+        items += [_Label(rb.start[0], rb.start[1], f"{rb.name} base", colors.get(rb.name, "black"), boxed=False)
+                  for rb in mission.robots]
+    items += [_Label(x, y, f"t = {t:.2f} s, {r} = ({_f1(x)}, {_f1(y)})", colors[r]) for x, y, r, t, _ in marks]
+    _place_labels(ax, items, states, labels_at + [(x, y) for x, y, *_ in marks])
     ax.grid(True, color="0.9", lw=0.6, zorder=0)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title("Paths", loc="left", fontsize=11)
     ax_key.legend(handles=handles, loc="upper left", fontsize=9, framealpha=0.9, borderaxespad=0.0)
+
+
+def _f1(v: float) -> str:
+    """One decimal, without "-0.0"."""
+    s = f"{v:.1f}"
+    return "0.0" if s == "-0.0" else s
 
 
 def _set_limits(ax: Axes, mission: Mission | None, states: dict[str, dict[str, np.ndarray]]) -> None:
@@ -233,55 +243,73 @@ def _set_limits(ax: Axes, mission: Mission | None, states: dict[str, dict[str, n
     ax.set_aspect("equal", adjustable="box")
 
 
-def _place_labels(ax: Axes, marks: list[tuple[float, float, str, float, str]],
-                  states: dict[str, dict[str, np.ndarray]], colors: dict[str, str],
+@dataclass(frozen=True)
+class _Label:
+    """A text label for the point (x, y) [m] of the map."""
+
+    x: float
+    y: float
+    text: str
+    color: str
+    boxed: bool = True
+
+
+def _place_labels(ax: Axes, items: list[_Label], states: dict[str, dict[str, np.ndarray]],
                   extra_obstacles: list[tuple[float, float]] = ()) -> None:
-    """Annotate each marked position. Greedy, in screen pixels: per label, among candidate offsets,
-    the box inside the axes that overlaps no label placed before and keeps farthest from paths,
-    markers and target labels."""
+    """Annotate points, greedily in screen pixels: per label, among candidate offsets, the box inside
+    the axes that overlaps no label placed before and keeps farthest from paths, marked points and
+    target labels."""
     fig = ax.figure
     renderer = fig.canvas.get_renderer()
     to_px = ax.transData.transform
     pts = [to_px(np.column_stack([st["x"], st["y"]])) for st in states.values() if len(st["t"])]
-    pts.append(to_px(np.array([[x, y] for x, y, *_ in marks] + list(extra_obstacles)).reshape(-1, 2)))
-    obstacles = np.concatenate(pts) if pts else np.zeros((0, 2))
+    pts.append(to_px(np.array([[it.x, it.y] for it in items] + list(extra_obstacles)).reshape(-1, 2)))
+    obstacles = np.concatenate(pts)
     frame = ax.get_window_extent()
     pt = fig.dpi / 72.0
     placed: list[tuple[float, float, float, float]] = []
-    cands = [(dx, dy) for dy in (22, -22, 38, -38, 54, -54, 0) for dx in (16, -16, 40, -40)]
-    for x, y, r, t, _ in marks:
-        text = f"t = {t:.2f} s, {r} = ({x:.1f}, {y:.1f})"
-        probe = ax.text(0, 0, text, fontsize=8)
+    near = [(0, -14), (0, 14), (14, 0), (-14, 0), (0, -26), (0, 26)]
+    far = [(dx, dy) for dy in (22, -22, 38, -38, 54, -54, 0) for dx in (16, -16, 40, -40) if dy or abs(dx) > 30]
+    for it in items:
+        fontsize = 8 if it.boxed else 9
+        probe = ax.text(0, 0, it.text, fontsize=fontsize)
         ext = probe.get_window_extent(renderer)
         probe.remove()
         w, h = ext.width + 6 * pt, ext.height + 5 * pt
-        px, py = to_px((x, y))
-        best, best_score = cands[0], -np.inf
-        for dx, dy in cands:
-            if dy == 0 and abs(dx) < 30:
-                continue
-            x0 = px + dx * pt if dx > 0 else px + dx * pt - w
-            y0 = py + dy * pt - h / 2
+        px, py = to_px((it.x, it.y))
+        best, best_score, best_box = None, -np.inf, (0.0, 0.0, 0.0, 0.0)
+        for dx, dy in (far if it.boxed else near):
+            # box anchored beside the offset point: left/right of it, or centred above/below it
+            if dx == 0:
+                x0 = px - w / 2
+            else:
+                x0 = px + dx * pt if dx > 0 else px + dx * pt - w
+            y0 = py + dy * pt - h / 2 if dx != 0 or dy == 0 else (py + dy * pt if dy > 0 else py + dy * pt - h)
             x1, y1 = x0 + w, y0 + h
             score = 0.0
             if x0 < frame.x0 or x1 > frame.x1 or y0 < frame.y0 or y1 > frame.y1:
                 score -= 1e6
             for a0, b0, a1, b1 in placed:
-                ov = max(0.0, min(x1, a1) - max(x0, a0)) * max(0.0, min(y1, b1) - max(y0, b0))
-                score -= 1e3 * ov / (w * h) * 100
-            if len(obstacles):
-                ddx = np.maximum(np.maximum(x0 - obstacles[:, 0], 0), obstacles[:, 0] - x1)
-                ddy = np.maximum(np.maximum(y0 - obstacles[:, 1], 0), obstacles[:, 1] - y1)
-                score += min(float(np.min(np.hypot(ddx, ddy))), 25 * pt)
+                overlap = max(0.0, min(x1, a1) - max(x0, a0)) * max(0.0, min(y1, b1) - max(y0, b0))
+                score -= 1e5 * overlap / (w * h)
+            ddx = np.maximum(np.maximum(x0 - obstacles[:, 0], 0), obstacles[:, 0] - x1)
+            ddy = np.maximum(np.maximum(y0 - obstacles[:, 1], 0), obstacles[:, 1] - y1)
+            score += min(float(np.min(np.hypot(ddx, ddy))), 25 * pt)
             score -= 0.05 * math.hypot(dx, dy)
             if score > best_score:
                 best, best_score, best_box = (dx, dy), score, (x0, y0, x1, y1)
         placed.append(best_box)
         dx, dy = best
-        ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points",
-                    fontsize=8, color="black", ha="left" if dx >= 0 else "right", va="center", zorder=8,
-                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": colors[r], "lw": 0.8, "alpha": 0.92},
-                    arrowprops={"arrowstyle": "-", "color": colors[r], "lw": 0.8, "shrinkA": 0, "shrinkB": 4})
+        ha = "center" if dx == 0 else ("left" if dx > 0 else "right")
+        va = "center" if dx != 0 or dy == 0 else ("bottom" if dy > 0 else "top")
+        if it.boxed:
+            ax.annotate(it.text, (it.x, it.y), xytext=(dx, dy), textcoords="offset points", fontsize=fontsize,
+                        color="black", ha=ha, va=va, zorder=8,
+                        bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": it.color, "lw": 0.8, "alpha": 0.92},
+                        arrowprops={"arrowstyle": "-", "color": it.color, "lw": 0.8, "shrinkA": 0, "shrinkB": 4})
+        else:
+            ax.annotate(it.text, (it.x, it.y), xytext=(dx, dy), textcoords="offset points", fontsize=fontsize,
+                        color=it.color, ha=ha, va=va, zorder=6)
 
 
 def _direction_arrows(ax: Axes, st: dict[str, np.ndarray], color: str, n: int = 5) -> None:
@@ -308,6 +336,7 @@ def _draw_timeline(ax: Axes, plan: dict[str, Any], mission: Mission | None, time
     h = 0.36
     horizon = float(plan["horizon"])
     acts: dict[str, tuple[float, float, float]] = {}  # "robot.activity" -> (start, end, y)
+    bar_labels: list[tuple[Any, float, float, float, str]] = []
     for r in plan["robots"]:
         y, c = row[r["name"]], colors[r["name"]]
         for s in r["segments"]:
@@ -315,9 +344,9 @@ def _draw_timeline(ax: Axes, plan: dict[str, Any], mission: Mission | None, time
             if s["kind"] == "action":
                 ax.barh(y, b - a, left=a, height=2 * h, color=c, edgecolor="black", lw=0.8, zorder=3)
                 acts[f"{r['name']}.{s['activity']}"] = (a, b, y)
-                ax.text((a + b) / 2, y + h + 0.04, s["activity"], ha="center", va="bottom", fontsize=9,
-                        fontweight="bold", color=c, zorder=6,
-                        bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.85})
+                txt = ax.text((a + b) / 2, y, s["activity"], ha="center", va="center", fontsize=9,
+                              fontweight="bold", color="white", zorder=6)
+                bar_labels.append((txt, a, b, y, c))
             else:
                 ax.barh(y, b - a, left=a, height=1.2 * h, facecolor="white", edgecolor=c, hatch="////", lw=1.0, zorder=2)
                 if b - a > 0.06 * horizon:
@@ -374,3 +403,13 @@ def _draw_timeline(ax: Axes, plan: dict[str, Any], mission: Mission | None, time
     ax.set_title("Activity timeline", loc="left", fontsize=11)
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=len(handles), fontsize=8,
               frameon=False)
+    # activity names inside their bars when they fit, else above in the robot's colour
+    ax.figure.canvas.draw()
+    renderer = ax.figure.canvas.get_renderer()
+    for txt, a, b, y, c in bar_labels:
+        width = abs(ax.transData.transform((b, y))[0] - ax.transData.transform((a, y))[0])
+        if txt.get_window_extent(renderer).width > width - 4:
+            txt.set_position(((a + b) / 2, y + h + 0.04))
+            txt.set_verticalalignment("bottom")
+            txt.set_color(c)
+            txt.set_bbox({"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.85})

@@ -134,6 +134,9 @@ class Sqp:
         self.scale[L.T_slice] = 1.0 / max(v_ref, 1e-6) * 2.0
         self.sticky: dict[int, set[int]] = {i: set() for i in range(len(tr.terms))}
         self.duals: dict[int, dict[int, float]] = {i: {} for i in range(len(tr.terms))}
+        self._absA = abs(tr.A).tocsr()
+        self._eq = tr.lower == tr.upper
+        self.kept_linear = np.arange(len(tr.lower))
         self.screen_base = max(tr.mission.mission.separation, 5.0)
         self.screen = self.screen_base
 
@@ -200,12 +203,18 @@ class Sqp:
         P.sort_indices()
         w = np.concatenate([term.weights(v, ids) for term, ids in rows.parts]) if rows.parts else np.zeros(0)
         q = np.concatenate([g, mu * w])
-        Av = tr.A @ v
-        A = sp.bmat([[tr.A, None], [rows.J, -sp.identity(ns)]], format="csc") if ns else tr.A.tocsc()
-        A.sort_indices()
-        l = np.concatenate([tr.lower - Av, np.full(ns, -np.inf)])
-        u = np.concatenate([tr.upper - Av, -rows.c])
         box = radius * self.scale
+        Av = tr.A @ v
+        # a linear inequality row that no step inside the box can reach is redundant: leave it out
+        reach = self._absA @ box
+        keep = (self._eq | (Av - tr.lower <= reach * (1 + 1e-9) + 1e-9)
+                | (tr.upper - Av <= reach * (1 + 1e-9) + 1e-9))
+        self.kept_linear = np.flatnonzero(keep)
+        Al = tr.A[self.kept_linear]
+        A = sp.bmat([[Al, None], [rows.J, -sp.identity(ns)]], format="csc") if ns else Al.tocsc()
+        A.sort_indices()
+        l = np.concatenate([(tr.lower - Av)[keep], np.full(ns, -np.inf)])
+        u = np.concatenate([(tr.upper - Av)[keep], -rows.c])
         lb = np.concatenate([-box, np.zeros(ns)])
         ub = np.concatenate([box, np.full(ns, np.inf)])
         return QP(P, q, A, l, u, lb, ub), J0, g
@@ -291,11 +300,13 @@ class Sqp:
             # rows violated at the trial but not in this QP: watch them from now on
             new_rows = self._grow_sticky(rows, vals, vals_t)
             if accepted:
-                self._store_duals(rows, res.y, len(self.tr.lower))
+                self._store_duals(rows, res.y, len(self.kept_linear))
                 v, phi, J, V, vals = v_try, phi_t, J_t, V_t, vals_t
                 x_prev = res.x
                 if ratio > self.eta_good and step > 0.9 * radius:
                     radius = min(2.0 * radius, 4.0 * s.trust_radius)
+                elif step < 0.25 * radius:
+                    radius = max(4.0 * step, 1e-3 * s.trust_radius)  # track the steps actually taken
             elif not new_rows:
                 radius = (0.25 if ratio < 0 else 0.5) * min(step, radius)
             history.append(Iteration(k, J, self.max_violation(vals), phi, mu, radius, step, predicted, actual, ratio,

@@ -185,6 +185,8 @@ class Piece:
         Position splines of tau [m].
     dx, dy
         Their tau-derivatives [m] (divide by ``duration`` for velocity [m/s]).
+    kind, activity
+        ``"transit"`` or ``"action"``, and the activity it performs or leads to.
     """
 
     name: str
@@ -194,6 +196,8 @@ class Piece:
     y: BSpline
     dx: BSpline
     dy: BSpline
+    kind: str = ""
+    activity: str = ""
 
     @property
     def end(self) -> float:
@@ -270,12 +274,15 @@ def trajectories(solution: Solution) -> list[Trajectory]:
     knots = clamped_knots(sp.order, sp.intervals, sp.smoothness)
     degree = sp.order - 1
     out = []
+    plans = solution.robots()
     for ri, robot in enumerate(solution.mission.robots):
         pieces = []
-        for name, start, duration, cx, cy in solution.spline_pieces(ri):
+        for (name, start, duration, cx, cy), plan in zip(solution.spline_pieces(ri), plans[ri].segments):
+            assert plan.name == name, (plan.name, name)
             bx = BSpline(knots, np.asarray(cx, dtype=float), degree, extrapolate=False)
             by = BSpline(knots, np.asarray(cy, dtype=float), degree, extrapolate=False)
-            pieces.append(Piece(name, float(start), float(duration), bx, by, bx.derivative(), by.derivative()))
+            pieces.append(Piece(name, float(start), float(duration), bx, by, bx.derivative(), by.derivative(),
+                                plan.kind, plan.activity))
         out.append(Trajectory(robot.name, tuple(pieces)))
     return out
 
@@ -477,12 +484,12 @@ def verify(solution: Solution, rate: float = 50.0) -> Report:
     # target regions during actions
     targets = {t.name: t for t in mission.targets}
     w = _Worst("target_region", "m", POSITION_TOL)
-    for ri, (robot, traj) in enumerate(zip(mission.robots, trajs)):
+    for robot, traj in zip(mission.robots, trajs):
         acts = {a.name: a for a in robot.activities}
         for piece in traj.pieces:
-            if piece.name not in acts:
+            if piece.kind != "action":
                 continue
-            tgt = targets[acts[piece.name].target]
+            tgt = targets[acts[piece.activity].target]
             t = _piece_times(grid, piece)
             d = np.hypot(*(piece.position(piece.tau(t)) - np.asarray(tgt.position)).T) - tgt.radius
             k = int(np.argmax(d))
@@ -514,6 +521,7 @@ def verify(solution: Solution, rate: float = 50.0) -> Report:
         if hdr.communication_range is not None:
             checks.append(("communication_range", -1.0, hdr.communication_range))
         for name, sign, bound in checks:
+            what = "separation" if sign > 0 else "communication range"
             w = _Worst(name, "m", POSITION_TOL)
             for i, j in combinations(range(len(trajs)), 2):
                 dist = np.hypot(*(pos[i] - pos[j]).T)
@@ -521,9 +529,8 @@ def verify(solution: Solution, rate: float = 50.0) -> Report:
                 k = int(np.argmax(e))
                 a, b = trajs[i], trajs[j]
                 tk = float(grid[k])
-                rel = "<" if sign > 0 else ">"
                 w.offer(float(e[k]), f"{a.robot} ({a.segment_at(tk)}) and {b.robot} ({b.segment_at(tk)}) at "
-                        f"t = {tk:.3f} s are {dist[k]:.6g} m apart ({rel} {bound:g} m if violated)",
+                        f"t = {tk:.3f} s are {dist[k]:.6g} m apart ({what} {bound:g} m)",
                         (a.robot, b.robot), f"{a.segment_at(tk)} / {b.segment_at(tk)}", tk)
             add(w.check())
 

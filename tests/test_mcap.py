@@ -127,6 +127,44 @@ def test_foxglove_schemas_list_every_published_required_field() -> None:
         jsonschema.Draft202012Validator.check_schema(s)
 
 
+def _viewer_accepts(schema: dict[str, Any], where: str) -> None:
+    """The rules of the JSON Schema reader in Foxglove/Lichtblick (mcap-support parseJsonSchema): objects
+    with properties; each field a single type among boolean/string/number/integer/object/array, or a
+    oneOf of numeric constants (enums); strings plain or base64; array items of one such type."""
+    assert schema.get("type") == "object" and isinstance(schema.get("properties"), dict), where
+    for name, f in schema["properties"].items():
+        at = f"{where}.{name}"
+        if isinstance(f.get("oneOf"), list):
+            assert all(isinstance(a.get("const"), (int, float)) for a in f["oneOf"]), at
+            continue
+        t = f.get("type")
+        assert isinstance(t, str), f"{at}: type must be one name, got {t!r}"
+        if t == "string":
+            assert f.get("contentEncoding") in (None, "base64"), at
+        elif t == "object":
+            _viewer_accepts(f, at)
+        elif t == "array":
+            it = f["items"].get("type")
+            assert it in ("boolean", "string", "number", "integer", "object"), at
+            if it == "object":
+                _viewer_accepts(f["items"], at + "[]")
+            if it == "string":
+                assert "contentEncoding" not in f["items"], at
+        else:
+            assert t in ("boolean", "number", "integer"), at
+
+
+def test_schemas_are_accepted_by_the_viewers_json_schema_reader(paper) -> None:
+    """Every schema stored in a log passes the viewer's JSON Schema reader rules (else the topic cannot be shown)."""
+    _, path = paper
+    seen = set()
+    for _, name, schema, _, _ in iter_messages(path):
+        if name not in seen:
+            _viewer_accepts(schema, name)
+            seen.add(name)
+    assert len(seen) == 6
+
+
 def _stamps(topic: str, msg: dict[str, Any]) -> list[dict[str, int]]:
     if topic == "/tf":
         return [t["timestamp"] for t in msg["transforms"]]
@@ -457,6 +495,21 @@ def test_non_converged_plan_is_logged_with_its_status(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- reading errors
+
+
+def test_non_finite_floats_are_left_out_and_the_message_still_validates(paper, tmp_path: Path,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """A non-finite cost (JSON has no inf) is omitted from /plan and the log still validates."""
+    from ntgdsl.solution import Solution as Sol
+
+    sol, _ = paper
+    original = Sol.to_dict
+    monkeypatch.setattr(Sol, "to_dict", lambda self: {**original(self), "cost": float("inf")})
+    path = write_mcap(sol, tmp_path / "inf.mcap")
+    log = read_mcap(path)
+    assert "cost" not in log.plan and log.metadata["result"]["status"] == "converged"
+    for _, _, schema, _, msg in iter_messages(path):
+        jsonschema.Draft202012Validator(schema).validate(msg)
 
 
 def test_reading_a_missing_junk_or_truncated_file_raises_log_file_error(paper, tmp_path: Path) -> None:

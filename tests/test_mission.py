@@ -626,3 +626,12 @@ def test_python_built_mission_with_source(mission_toml) -> None:
     m = _python_mission(robots=[], relations=[], source="built-in")
     with pytest.raises(MissionError, match="^" + re.escape("built-in: robots: a mission needs at least one [[robots]] entry") + "$"):
         validate_mission(m)
+
+
+def test_activity_named_like_a_transit_is_rejected(mission_dict, to_toml) -> None:
+    """An activity called 'to_<other activity>' would clash with that activity's transit segment."""
+    d = mission_dict()
+    acts = d["robots"][0]["activities"]
+    acts.append({**acts[0], "name": f"to_{acts[0]['name']}"})
+    with pytest.raises(MissionError, match=re.escape(f"is the name of the transit to '{acts[0]['name']}'")):
+        loads_mission(to_toml(d), source=SRC)

@@ -136,13 +136,12 @@ def test_update_with_same_pattern(name, qp):
     assert backend.setups == 2
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(b, marks=pytest.mark.xfail(
-        reason="library bug: PiqpBackend returns np.asarray(result.x), a view of PIQP's buffer that the next "
-               "solve overwrites (ntgdsl/backends/piqp_.py)", strict=False)) if b == "piqp" else b
-    for b in BACKENDS])
+@pytest.mark.parametrize("name", BACKENDS)
 def test_results_survive_the_next_solve(name, qp):
-    """A QPResult keeps its values after the backend solves another QP (no views into solver memory)."""
+    """A QPResult keeps its values after the backend solves another QP (no views into solver memory).
+
+    Regression: piqp's result.x used to be returned as a view of the solver's buffer.
+    """
     qp2 = random_qp(1, pattern_from=qp)
     backend, res1 = _solve_or_skip(name, qp)
     x1 = res1.x.copy()

@@ -335,3 +335,22 @@ def test_min_gap_replaces_margin():
     assert allen_excess("before", (0, 1), (1.5, 2), 0.1, min_gap=1.0)[0] == pytest.approx(0.5)
     assert allen_excess("after", (3, 4), (0, 1), 0.1, min_gap=1.0)[0] == pytest.approx(-1.0)
     assert math.isfinite(allen_excess("equals", (0, 1), (0, 1), 0.1, min_gap=5.0)[0])
+
+
+def test_actions_found_by_kind_not_by_name():
+    """An activity called 'to_look1' shares its name with the transit to 'look1'; verify still checks the
+    target of the right segment (segment names alone are ambiguous)."""
+    text = small.one_robot_keep_out().replace('name = "look2"', 'name = "to_look1"')
+    sol = ntgdsl.solve(ntgdsl.loads_mission(text), backend="piqp")
+    assert sol.converged
+    names = [s.name for s in sol.robots()[0].segments]
+    assert names.count("to_look1") == 2
+    rep = verify(sol)
+    assert rep.ok, str(rep)
+    # moving the transit named 'to_look1' far away is no target violation; moving the action is
+    g_transit = next(s.gid for s in sol.transcription.timeline.segments if s.kind == "transit" and s.name == "to_look1")
+    g_action = next(s.gid for s in sol.transcription.timeline.segments if s.kind == "action" and s.name == "to_look1")
+    far = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.cols(g_transit).x[5], v[tr.layout.cols(g_transit).x[5]] - 5))
+    assert verify(far)["target_region"].ok
+    off = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.cols(g_action).x[7], v[tr.layout.cols(g_action).x[7]] + 20))
+    assert not verify(off)["target_region"].ok

@@ -46,7 +46,7 @@ class CvxpyBackend(QPBackend):
     def _options(self) -> dict:
         t = self.tolerance
         return {
-            "OSQP": dict(eps_abs=t, eps_rel=t, max_iter=20000, polish=True),
+            "OSQP": dict(eps_abs=t, eps_rel=t, max_iter=20000, polishing=True),
             "CLARABEL": dict(tol_gap_abs=t, tol_gap_rel=t, tol_feas=t),
             "PIQP": dict(eps_abs=t, eps_rel=t),
             "SCS": dict(eps_abs=t, eps_rel=t),

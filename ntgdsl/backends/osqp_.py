@@ -72,8 +72,8 @@ class OsqpBackend(QPBackend):
         res = self._solver.solve(raise_error=False)
         wall = time.perf_counter() - t1
         status = STATUS_MAP.get(res.info.status_val, QPStatus.FAILED)
-        x = None if res.x is None or not np.all(np.isfinite(res.x)) else np.asarray(res.x)
-        y = None if res.y is None else np.asarray(res.y)
+        x = None if res.x is None or not np.all(np.isfinite(res.x)) else np.array(res.x, copy=True)
+        y = None if res.y is None else np.array(res.y, copy=True)
         if x is None and status.usable:
             status = QPStatus.FAILED
         return QPResult(status, x, None if y is None else y[: qp.m], None if y is None else y[qp.m :],

@@ -63,13 +63,13 @@ class PiqpBackend(QPBackend):
         status = STATUS_MAP.get(self._solver.solve(), QPStatus.FAILED)
         wall = time.perf_counter() - t1
         r = self._solver.result
-        x = np.asarray(r.x) if status.usable else None
+        x = np.array(r.x, copy=True) if status.usable else None
         y = z = None
         if x is not None:
             # rows: equality duals y, inequality duals z_u - z_l; box z_bu - z_bl (Px + q + A'y + z = 0)
             y = np.zeros(qp.m)
-            y[self._eq] = np.asarray(r.y)
+            y[self._eq] = np.array(r.y)
             y[~self._eq] = np.asarray(r.z_u) - np.asarray(r.z_l)
-            z = np.asarray(r.z_bu) - np.asarray(r.z_bl)
+            z = np.array(r.z_bu) - np.array(r.z_bl)
         return QPResult(status, x, y, z, iterations=int(r.info.iter), setup_time=setup, solve_time=wall,
                         raw_status=str(r.info.status))
