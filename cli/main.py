@@ -44,6 +44,17 @@ def _fmt_time(v: float) -> str:
     return "∞" if math.isinf(v) else f"{v:.2f}"
 
 
+def _finite(obj):
+    """JSON has no inf/NaN: non-finite floats become null."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
 def _report_error(e: NtgError) -> None:
     from rich.text import Text
 
@@ -68,7 +79,7 @@ def check(files: Annotated[list[Path], typer.Argument(help="Mission TOML files."
             continue
         table = Table(title=f"{f}: {mission.name} — temporally consistent", title_justify="left")
         for col in ("robot", "activity", "target", "earliest start [s]", "latest start [s]", "earliest end [s]", "latest end [s]"):
-            table.add_column(col, justify="right" if "[s]" in col else "left")
+            table.add_column(escape(col), justify="right" if "[s]" in col else "left")
         for b in net.activity_bounds():
             table.add_row(b.robot, b.activity, b.target, _fmt_time(b.earliest_start), _fmt_time(b.latest_start),
                           _fmt_time(b.earliest_end), _fmt_time(b.latest_end))
@@ -202,7 +213,7 @@ def _print_solution(sol, path: Path, as_json: bool, log_path: Path | None = None
     if as_json:
         if log_path is not None:
             d["log"] = str(log_path)
-        out.print(json.dumps(d), soft_wrap=True, highlight=False, markup=False)
+        out.print(json.dumps(_finite(d), allow_nan=False), soft_wrap=True, highlight=False, markup=False)
         return
     out.print(_plan_table(d, f"{path}: {d['mission']}"))
     if log_path is not None:

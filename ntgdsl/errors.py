@@ -72,6 +72,10 @@ class TemporalInconsistency(NtgError, ValueError):
         )
 
 
+class LogFileError(NtgError, ValueError):
+    """A file is not a readable ntg MCAP log (missing, not MCAP, truncated, or without ``/plan``)."""
+
+
 class BackendError(NtgError):
     """A QP backend is unknown, not installed, or failed in a way it could not report as a status."""
 

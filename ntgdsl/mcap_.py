@@ -67,7 +67,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO, Iterator
 
 import numpy as np
 
-from ntgdsl.errors import NtgError
+from ntgdsl.errors import LogFileError, NtgError
 from ntgdsl.foxglove_schemas import foxglove_schema
 
 if TYPE_CHECKING:
@@ -93,9 +93,6 @@ ROBOT_COLORS: tuple[str, ...] = (
 PACKAGES: tuple[str, ...] = ("numpy", "scipy", "osqp", "piqp", "mcap", "ntg")
 """Distributions whose versions go into the ``solver`` metadata record."""
 
-
-class LogFileError(NtgError, ValueError):
-    """A file is not a readable ntg MCAP log (missing, not MCAP, truncated, or without ``/plan``)."""
 
 
 # --------------------------------------------------------------------------- ntg schemas

@@ -169,7 +169,7 @@ def test_infeasible_mission_is_reported():
 
 
 def test_cli_infeasible_exits_1_without_traceback(infeasible_file):
-    r = runner.invoke(app, ["solve", str(infeasible_file)])
+    r = runner.invoke(app, ["solve", "--no-log", str(infeasible_file)])
     assert r.exit_code == 1, r.output
     assert r.exception is None or isinstance(r.exception, SystemExit)
     assert "Traceback" not in r.output
@@ -182,7 +182,7 @@ def test_cli_json_lines(tmp_path, infeasible_file):
         p = tmp_path / f"{name}.toml"
         p.write_text(small.FEASIBLE[name]())
         files.append(p)
-    r = runner.invoke(app, ["solve", "--json", *map(str, files)])
+    r = runner.invoke(app, ["solve", "--no-log", "--json", *map(str, files)])
     assert r.exit_code == 0, r.output
     lines = [ln for ln in r.stdout.splitlines() if ln.strip()]
     assert len(lines) == 2
@@ -198,7 +198,7 @@ def test_cli_json_lines(tmp_path, infeasible_file):
                 assert set(s) >= {"name", "kind", "activity", "target", "start", "end"}
                 assert s["kind"] in ("transit", "action") and s["end"] > s["start"]
     # a failing mission among them: exit 1, its line says infeasible and lists violations
-    r = runner.invoke(app, ["solve", "--json", str(files[0]), str(infeasible_file)])
+    r = runner.invoke(app, ["solve", "--no-log", "--json", str(files[0]), str(infeasible_file)])
     assert r.exit_code == 1
     assert "Traceback" not in r.output
     objs = [json.loads(ln) for ln in r.stdout.splitlines() if ln.strip()]
