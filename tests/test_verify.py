@@ -338,18 +338,18 @@ def test_min_gap_replaces_margin():
 
 
 def test_actions_found_by_kind_not_by_name():
-    """An activity called 'to_look1' shares its name with the transit to 'look1'; verify still checks the
-    target of the right segment (segment names alone are ambiguous)."""
-    text = small.one_robot_keep_out().replace('name = "look2"', 'name = "to_look1"')
-    sol = ntgdsl.solve(ntgdsl.loads_mission(text), backend="piqp")
+    """Target regions bind action segments only: moving a transit's interior is no target violation,
+    moving an action's is (and a name that would make segment names ambiguous is refused at load time)."""
+    clash = small.one_robot_keep_out().replace('name = "look2"', 'name = "to_look1"')
+    with pytest.raises(ntgdsl.MissionError, match="is the name of the transit to 'look1'"):
+        ntgdsl.loads_mission(clash)
+    sol = ntgdsl.solve(ntgdsl.loads_mission(small.one_robot_keep_out()), backend="piqp")
     assert sol.converged
     names = [s.name for s in sol.robots()[0].segments]
-    assert names.count("to_look1") == 2
-    rep = verify(sol)
-    assert rep.ok, str(rep)
-    # moving the transit named 'to_look1' far away is no target violation; moving the action is
-    g_transit = next(s.gid for s in sol.transcription.timeline.segments if s.kind == "transit" and s.name == "to_look1")
-    g_action = next(s.gid for s in sol.transcription.timeline.segments if s.kind == "action" and s.name == "to_look1")
+    assert len(names) == len(set(names))
+    assert verify(sol).ok
+    g_transit = next(s.gid for s in sol.transcription.timeline.segments if s.kind == "transit" and s.activity == "look1")
+    g_action = next(s.gid for s in sol.transcription.timeline.segments if s.kind == "action" and s.activity == "look1")
     far = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.cols(g_transit).x[5], v[tr.layout.cols(g_transit).x[5]] - 5))
     assert verify(far)["target_region"].ok
     off = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.cols(g_action).x[7], v[tr.layout.cols(g_action).x[7]] + 20))
