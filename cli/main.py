@@ -362,5 +362,10 @@ def layout(
     out.print(f"wrote {output}", highlight=False, markup=False)
 
 
+from cli.compare import compare as _compare  # noqa: E402
+
+app.command("compare")(_compare)
+
+
 if __name__ == "__main__":  # pragma: no cover
     app()

@@ -160,8 +160,19 @@ class Robot(_Model):
     name: str
     dynamics: str = Field("single_integrator", description="Flat model of the robot (see README).")
     start: Vec2 = Field(description="Start position [x, y] [m] at t = 0.")
-    max_input: Vec2 | None = Field(None, description="Input bound [ux, uy]: |u_x| <= ux, |u_y| <= uy [m/s].")
+    max_input: Vec2 | None = Field(None, description="single_integrator: input bound [ux, uy]: |u_x| <= ux, |u_y| <= uy [m/s].")
+    max_speed: float | None = Field(None, description="double_integrator, unicycle: bound on the speed |v| [m/s].")
+    max_accel: float | None = Field(None, description="double_integrator: bound on the acceleration |a| [m/s^2].")
+    start_velocity: Vec2 | None = Field(None, description="double_integrator: velocity at t = 0 [m/s]; default at rest.")
+    end_at_rest: bool | None = Field(None, description="double_integrator: stop at the end (default true).")
+    start_heading: float | None = Field(None, description="unicycle: heading at t = 0 [rad] from +x; default 0.")
+    max_turn_rate: float | None = Field(None, description="unicycle: bound on the turn rate |d heading/dt| [rad/s].")
+    safety_radius: float = Field(0.0, description="The robot's own safety radius r_S [m]: keep-out zones are inflated by it.")
     activities: list[Activity] = Field(default_factory=list, description="Ordered activities.")
+
+    def model_keys(self) -> set[str]:
+        """Keys set in the mission file (or constructor)."""
+        return set(self.model_fields_set)
 
 
 class Relation(_Model):
@@ -172,6 +183,25 @@ class Relation(_Model):
     second: str = Field(description="'robot.activity'.")
     min_gap: float | None = Field(None, description="before/after only: least gap between the two [s].")
     max_gap: float | None = Field(None, description="before/after only: largest gap between the two [s].")
+
+
+class Formation(_Model):
+    """A ``[[formations]]`` entry: robots that move together during an activity each of them has.
+
+    The named activity's segments (the transit to it, the action, or both) start and end
+    at the same times on every member, and during them pairwise distances stay in
+    [min_distance, max_distance] or, with ``offsets``, the relative positions are fixed.
+    """
+
+    name: str
+    robots: list[str] = Field(description="Member robots (at least two).")
+    activity: str = Field(description="Activity name that every member robot has.")
+    phase: Literal["transit", "action", "both"] = Field(
+        "both", description="Which segments of the activity the formation holds in: the transit to it, the action, or both."
+    )
+    min_distance: float | None = Field(None, description="Least pairwise distance [m] (r_S); default: mission separation.")
+    max_distance: float | None = Field(None, description="Largest pairwise distance [m] (r_I).")
+    offsets: list[Vec2] | None = Field(None, description="Fixed position [x, y] [m] of each member relative to the first.")
 
 
 class Mission(_Model):
@@ -185,6 +215,7 @@ class Mission(_Model):
     zones: list[Zone] = Field(default_factory=list)
     robots: list[Robot] = Field(default_factory=list)
     relations: list[Relation] = Field(default_factory=list)
+    formations: list[Formation] = Field(default_factory=list)
     source: SkipJsonSchema[str] = Field("<string>", exclude=True, description="Where the mission came from (not a TOML key).")
     text: SkipJsonSchema[str] = Field("", exclude=True, description="The TOML source, when loaded from TOML (not a TOML key).")
 
@@ -503,4 +534,33 @@ def _semantic_problems(m: Mission) -> list[Problem]:
                 add(f"{base}.{key}", f"must be >= 0 [s], got {val}")
         if rel.min_gap is not None and rel.max_gap is not None and rel.max_gap < rel.min_gap:
             add(f"{base}.max_gap", f"max_gap {rel.max_gap} is less than min_gap {rel.min_gap}")
+    dupes(m.formations, "formations")
+    for i, f in enumerate(m.formations):
+        base = f"formations[{i}]"
+        if len(f.robots) < 2:
+            add(f"{base}.robots", f"a formation needs at least two robots, got {f.robots}")
+        seen: set[str] = set()
+        for j, rn in enumerate(f.robots):
+            if rn not in robots:
+                add(f"{base}.robots[{j}]", f"unknown robot '{rn}' (robots: {robot_list})")
+            elif rn in seen:
+                add(f"{base}.robots[{j}]", f"robot '{rn}' listed twice")
+            elif f.activity not in [a.name for a in robots[rn].activities]:
+                acts = ", ".join(a.name for a in robots[rn].activities) or "none"
+                add(f"{base}.activity", f"activity '{f.activity}' is not an activity of member robot '{rn}' ({rn} has: {acts})")
+            seen.add(rn)
+        if f.min_distance is not None and f.min_distance < 0:
+            add(f"{base}.min_distance", f"must be >= 0 [m], got {f.min_distance}")
+        if f.max_distance is not None:
+            if f.max_distance <= 0:
+                add(f"{base}.max_distance", f"must be > 0 [m], got {f.max_distance}")
+            elif f.max_distance <= (f.min_distance if f.min_distance is not None else hdr.separation):
+                add(f"{base}.max_distance", f"must exceed min_distance, got {f.max_distance}")
+        if f.offsets is not None:
+            if len(f.offsets) != len(f.robots):
+                add(f"{base}.offsets", f"expected one [x, y] per robot ({len(f.robots)}), got {len(f.offsets)}")
+            elif tuple(f.offsets[0]) != (0.0, 0.0):
+                add(f"{base}.offsets[0]", f"the first robot is the reference: expected [0, 0], got {list(f.offsets[0])}")
+            if f.max_distance is not None or f.min_distance is not None:
+                add(f"{base}.offsets", "give either offsets or min/max_distance, not both")
     return P

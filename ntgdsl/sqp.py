@@ -161,7 +161,7 @@ class Sqp:
         rows, cols, data, cs, parts = [], [], [], [], []
         off = 0
         for ti, (term, (ids, c)) in enumerate(zip(self.tr.terms, vals)):
-            keep = c > -self.screen
+            keep = c > -self.screen if term.screened else np.ones(len(c), bool)
             sel = ids[keep]
             if self.sticky[ti]:
                 sel = np.union1d(sel, np.fromiter(self.sticky[ti], int))

@@ -233,6 +233,17 @@ def network_edges(mission: Mission, timeline: Timeline) -> tuple[list[Edge], np.
                 if act.latest_end is not None:
                     edges.append(Edge(0, s.end_node, act.latest_end, f"{ref} latest_end {_fmt(act.latest_end)} s"))
             edges.append(Edge(s.end_node, s.start_node, -lo[seg_id], label))
+    for f in mission.formations:
+        members = [next(i for i, r in enumerate(mission.robots) if r.name == rn) for rn in f.robots]
+        segs = [[g for g in timeline.robot_segments[ri] if timeline.segments[g].activity == f.activity
+                 and f.phase in ("both", timeline.segments[g].kind)] for ri in members]
+        for j in range(1, len(members)):
+            for g0, gj in zip(segs[0], segs[j]):
+                s0, sj = timeline.segments[g0], timeline.segments[gj]
+                label = f"formation '{f.name}' holds {f.robots[0]} and {f.robots[j]} together during {s0.name}"
+                for a, b in ((s0.start_node, sj.start_node), (s0.end_node, sj.end_node)):
+                    if a != b:
+                        edges += [Edge(a, b, 0.0, label), Edge(b, a, 0.0, label)]
     for rel in mission.relations:
         x = _interval(timeline, rel.first)
         y = _interval(timeline, rel.second)

@@ -207,6 +207,14 @@ class Transcription:
         return v[self.layout.T_slice].copy()
 
 
+@dataclass
+class _Proxy:
+    """What :func:`ntgdsl.terms.formation.formation_segments` needs, before the Transcription exists."""
+
+    mission: Mission
+    timeline: Timeline
+
+
 def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Transcription:
     """Build the NLP of a validated, temporally consistent mission (no solver involved)."""
     from ntgdsl.terms import build_terms
@@ -239,9 +247,13 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
                 label_block("continuity", robot.name, f"{tl.segments[g0].name}->{tl.segments[g1].name}", 1.0)
         for g in gids:
             nb = len(rows.kind)
-            model.segment_constraints(robot, basis, L.cols(g), rows)
+            model.segment_constraints(robot, basis, L.cols(g), rows, mission.solver.region_facets)
             for kind, tau in zip(rows.kind[nb:], rows.tau[nb:]):
                 label_block(kind, robot.name, tl.segments[g].name, tau)
+        nb = len(rows.kind)
+        model.robot_constraints(robot, basis, [L.cols(g) for g in gids], rows)
+        for kind, tau in zip(rows.kind[nb:], rows.tau[nb:]):
+            label_block(kind, robot.name, "", tau)
     # target regions: every control point of an action segment inside the inscribed regular polygon
     # (facets' apothem = radius cos(pi / N)); by the convex-hull property the whole curve stays in the disc
     nf = mission.solver.region_facets
@@ -264,6 +276,23 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
         ub = apothem + normals[f_idx] @ np.asarray(t.position)
         rows.add(r_, c_, v_, np.full(nr, -np.inf), ub, "target_region", basis.greville[i_idx])
         label_block("target_region", s.robot, s.name, basis.greville[i_idx])
+    # formations with fixed offsets: member curves are translates of the first member's (equal timing
+    # from the temporal network), i.e. C_j - C_0 = o_j - o_0 on every coefficient, both axes
+    from ntgdsl.terms.formation import formation_segments
+
+    for f in mission.formations:
+        if f.offsets is None:
+            continue
+        segs = formation_segments(_Proxy(mission, tl), f)
+        for j in range(1, len(f.robots)):
+            for g0, gj in zip(segs[0], segs[j]):
+                a, b = L.cols(g0), L.cols(gj)
+                for ax, (c0, cj) in enumerate(((a.x, b.x), (a.y, b.y))):
+                    off = f.offsets[j][ax] - f.offsets[0][ax]
+                    rows.add(np.repeat(np.arange(p), 2), np.stack([cj, c0], axis=1).ravel(),
+                             np.tile([1.0, -1.0], p), np.full(p, off), np.full(p, off), "formation_offset",
+                             basis.greville)
+                    label_block("formation_offset", f.robots[j], tl.segments[gj].name, basis.greville)
     # temporal network rows (on durations only)
     At, lt, ut, tlabels = network.rows()
     r_idx, c_idx = np.nonzero(At)

@@ -80,7 +80,7 @@ def test_schema_rejects_what_the_loader_rejects(mission_dict, to_toml) -> None:
 def test_schema_has_only_toml_keys(mission_dict, to_toml, key: str) -> None:
     """The schema's top-level keys are the TOML tables; internal fields (source, text) are not offered."""
     schema = _schema()
-    assert set(schema["properties"]) == {"mission", "spline", "cost", "solver", "targets", "zones", "robots", "relations"}
+    assert set(schema["properties"]) == {"mission", "spline", "cost", "solver", "targets", "zones", "robots", "relations", "formations"}
     d = mission_dict(**{key: "x"})
     assert not jsonschema.validators.validator_for(schema)(schema).is_valid(d)
     with pytest.raises(MissionError, match=re.escape(f"{key}: unknown key '{key}'")):

@@ -313,14 +313,14 @@ def test_relation_of_activity_with_itself(mission_toml, relation: str) -> None:
     ("edit", "path", "key", "valid"),
     [
         (lambda d: d.update(splin={"order": 4}), "splin", "splin",
-         "mission, spline, cost, solver, targets, zones, robots, relations"),
+         "mission, spline, cost, solver, targets, zones, robots, relations, formations"),
         (lambda d: d.update(source="x.toml"), "source", "source",
-         "mission, spline, cost, solver, targets, zones, robots, relations"),
+         "mission, spline, cost, solver, targets, zones, robots, relations, formations"),
         (lambda d: d["mission"].update(separaton=5.0), "mission.separaton", "separaton",
          "name, description, separation, communication_range, temporal_margin"),
         (lambda d: d.update(spline={"smoothnes": 2}), "spline.smoothnes", "smoothnes", "order, intervals, smoothness"),
         (lambda d: d["robots"][1].update(dynamic="single_integrator"), "robots[1].dynamic", "dynamic",
-         "name, dynamics, start, max_input, activities"),
+         "name, dynamics, start, max_input, max_speed, max_accel, start_velocity, end_at_rest, start_heading, max_turn_rate, safety_radius, activities"),
         (lambda d: d["robots"][0]["activities"][0].update(min_durration=2.0), "robots[0].activities[0].min_durration",
          "min_durration", "name, target, min_duration, max_duration, earliest_start, latest_end"),
         (lambda d: d["targets"][1].update(center=[0.0, 0.0]), "targets[1].center", "center", "name, position, radius"),
@@ -391,13 +391,13 @@ def test_max_gap_below_min_gap(mission_toml) -> None:
 def test_unknown_dynamics(mission_dict, to_toml) -> None:
     """An unknown dynamics name is reported with the available models (single_integrator among them)."""
     d = mission_dict()
-    d["robots"][0]["dynamics"] = "unicycle"
+    d["robots"][0]["dynamics"] = "hovercraft"
     with pytest.raises(MissionError) as info:
         loads_mission(to_toml(d), source=SRC)
     assert len(info.value.problems) == 1
     with pytest.raises(
         MissionError,
-        match=re.escape(f"{SRC}: robots[0].dynamics: unknown dynamics 'unicycle' (available: ") + r"[^)]*\bsingle_integrator\b",
+        match=re.escape(f"{SRC}: robots[0].dynamics: unknown dynamics 'hovercraft' (available: ") + r"[^)]*\bsingle_integrator\b",
     ):
         loads_mission(to_toml(d), source=SRC)
 

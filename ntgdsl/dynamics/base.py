@@ -72,17 +72,71 @@ class SegmentColumns:
     """Column of the duration [s]."""
 
 
+MODEL_KEYS = ("max_input", "max_speed", "max_accel", "start_velocity", "end_at_rest", "start_heading", "max_turn_rate")
+"""Robot keys that belong to one model or another."""
+
+
+def speed_polygon_rows(basis: SplineBasis, cols: SegmentColumns, vmax: float, facets: int, rows: LinearRows) -> None:
+    r"""|z'(tau)| <= vmax T on every control point of z', as a regular polygon inscribed in that circle.
+
+    Row (i, f): :math:`n_f \cdot D_i C - v_{max} \cos(\pi/N) T \le 0`; by the convex-hull property
+    the speed bound then holds at every tau. Linear in coefficients and duration.
+    """
+    D = basis.derivative_control_map(1).tocoo()
+    n = D.shape[0]
+    ang = 2 * np.pi * (np.arange(facets) + 0.5) / facets
+    nx, ny = np.cos(ang), np.sin(ang)
+    i_idx, f_idx = (a.ravel() for a in np.meshgrid(np.arange(n), np.arange(facets), indexing="ij"))
+    nr = len(i_idx)
+    # entries of D in row i: D.row == i
+    order = np.argsort(D.row, kind="stable")
+    drow, dcol, dval = D.row[order], D.col[order], D.data[order]
+    starts = np.searchsorted(drow, np.arange(n))
+    counts = np.diff(np.append(starts, len(drow)))
+    r_list, c_list, v_list = [], [], []
+    for r in range(nr):
+        i, f = i_idx[r], f_idx[r]
+        sl = slice(starts[i], starts[i] + counts[i])
+        r_list += [np.full(2 * counts[i] + 1, r)]
+        c_list += [np.concatenate([cols.x[dcol[sl]], cols.y[dcol[sl]], [cols.T]])]
+        v_list += [np.concatenate([nx[f] * dval[sl], ny[f] * dval[sl], [-vmax * np.cos(np.pi / facets)]])]
+    rows.add(np.concatenate(r_list), np.concatenate(c_list), np.concatenate(v_list), np.full(nr, -np.inf),
+             np.zeros(nr), "speed", basis.derivative_greville(1)[i_idx])
+
+
 class FlatModel(ABC):
     """A differentially flat robot model with planar position as flat output."""
 
     name: ClassVar[str]
+    keys: ClassVar[tuple[str, ...]] = ()
+    """The model-specific robot keys it understands (others of :data:`MODEL_KEYS` are errors)."""
     continuous_derivatives: ClassVar[int] = 0
     """Derivatives of position that must be continuous in physical time across segments (0: position only)."""
 
     @classmethod
-    @abstractmethod
     def validate(cls, robot: Robot) -> list[tuple[str, str]]:
         """Problems with the model's keys of ``robot``: (key path below the robot, message)."""
+        out = []
+        for key in MODEL_KEYS:
+            if key not in cls.keys and getattr(robot, key) is not None:
+                out.append((key, f"'{key}' is not a key of dynamics '{cls.name}' (its keys: {', '.join(cls.keys)})"))
+        if robot.safety_radius < 0:
+            out.append(("safety_radius", f"must be >= 0 [m], got {robot.safety_radius}"))
+        return out + cls._validate(robot)
+
+    @classmethod
+    @abstractmethod
+    def _validate(cls, robot: Robot) -> list[tuple[str, str]]:
+        """Problems with the model's own keys."""
+
+    @staticmethod
+    def _positive(robot: Robot, key: str, unit: str) -> list[tuple[str, str]]:
+        v = getattr(robot, key)
+        if v is None:
+            return [(key, f"required for dynamics '{robot.dynamics}' [{unit}]")]
+        if v <= 0:
+            return [(key, f"must be > 0 [{unit}], got {v}")]
+        return []
 
     @classmethod
     @abstractmethod
@@ -96,8 +150,18 @@ class FlatModel(ABC):
 
     @classmethod
     @abstractmethod
-    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows) -> None:
-        """Append the model's linear rows for one segment to ``rows``."""
+    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows,
+                            facets: int) -> None:
+        """Append the model's linear rows for one segment to ``rows`` (``facets``: polygon resolution of norm bounds)."""
+
+    @classmethod
+    def robot_constraints(cls, robot: Robot, basis: SplineBasis, cols: list[SegmentColumns], rows: LinearRows) -> None:
+        """Append linear rows that tie a robot's segments together or fix its start/end state (none by default)."""
+
+    @classmethod
+    def terms(cls, tr, robot_index: int) -> list:
+        """Nonlinear constraint terms (:class:`ntgdsl.terms.base.Term`) of one robot (none by default)."""
+        return []
 
     @classmethod
     @abstractmethod

@@ -24,9 +24,10 @@ class SingleIntegrator(FlatModel):
     """
 
     name: ClassVar[str] = "single_integrator"
+    keys: ClassVar[tuple[str, ...]] = ("max_input",)
 
     @classmethod
-    def validate(cls, robot: Robot) -> list[tuple[str, str]]:
+    def _validate(cls, robot: Robot) -> list[tuple[str, str]]:
         if robot.max_input is None:
             return [("max_input", "required for single_integrator: [ux, uy] [m/s]")]
         return [
@@ -46,7 +47,8 @@ class SingleIntegrator(FlatModel):
         return max(per_axis, euclid)
 
     @classmethod
-    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows) -> None:
+    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows,
+                            facets: int) -> None:
         assert robot.max_input is not None
         D = basis.derivative_control_map(1).tocoo()  # (p-1, p): control points of z'
         n = D.shape[0]

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ntgdsl.dynamics import MODELS
 from ntgdsl.terms.base import Linearization, Term
+from ntgdsl.terms.formation import FormationDistanceTerm
 from ntgdsl.terms.keep_out import KeepOutTerm
 from ntgdsl.terms.separation import SeparationTerm
 from ntgdsl.terms.target_region import TargetRegionTerm
@@ -23,7 +25,12 @@ def build_terms(tr: Transcription) -> list[Term]:
         terms.append(SeparationTerm(tr, m.mission.separation, 1.0))
     if len(m.robots) > 1 and m.mission.communication_range is not None:
         terms.append(SeparationTerm(tr, m.mission.communication_range, -1.0))
+    for f in m.formations:
+        if f.offsets is None:
+            terms.append(FormationDistanceTerm(tr, f))
+    for ri, robot in enumerate(m.robots):
+        terms += MODELS[robot.dynamics].terms(tr, ri)
     return terms
 
 
-__all__ = ["KeepOutTerm", "Linearization", "SeparationTerm", "TargetRegionTerm", "Term", "build_terms"]
+__all__ = ["FormationDistanceTerm", "KeepOutTerm", "Linearization", "SeparationTerm", "TargetRegionTerm", "Term", "build_terms"]

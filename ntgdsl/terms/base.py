@@ -38,6 +38,8 @@ class Term(ABC):
     kind: ClassVar[str]
     convex: ClassVar[bool] = False
     """Whether every row is convex in v (its curvature may enter the QP's Hessian)."""
+    screened: ClassVar[bool] = True
+    """Whether rows enter the QP only when near-active (values in metres); otherwise always all rows."""
 
     def __init__(self, tr: Transcription) -> None:
         self.tr = tr

@@ -32,7 +32,9 @@ class KeepOutTerm(Term):
         g, q, z = np.meshgrid(np.arange(G), np.arange(M), np.arange(len(zones)), indexing="ij")
         self.g, self.q, self.z = g.ravel(), q.ravel(), z.ravel()
         self.center = np.array([zn.center for zn in zones]).reshape(-1, 2)
-        self.R = np.array([zn.radius for zn in zones])
+        # each robot keeps its own safety radius r_S from the zone boundary
+        r_s = np.array([tr.mission.robots[s.robot_index].safety_radius for s in tr.timeline.segments])
+        self.R = np.array([zn.radius for zn in zones])[self.z] + r_s[self.g]
         speed = tr.speed[[s.robot_index for s in tr.timeline.segments]] if G else np.zeros(0)
         self.kappa = speed / (2 * (M - 1))
         self.ids = np.arange(len(self.g))
@@ -44,7 +46,7 @@ class KeepOutTerm(Term):
         d = pos - self.center[z]
         dist = np.hypot(d[:, 0], d[:, 1])
         T = v[self.tr.layout.T_slice][g]
-        val = self.R[z] + self.kappa[g] * T - dist
+        val = self.R[ids] + self.kappa[g] * T - dist
         nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
         return g, q, val, nrm
 
@@ -69,4 +71,4 @@ class KeepOutTerm(Term):
         t0 = self.tr.timeline.boundaries(v[self.tr.layout.T_slice])[s.robot_index][s.index]
         t = t0 + self.tau[self.q[row_id]] * v[self.tr.layout.T_slice][s.gid]
         return (f"keep-out: {s.robot} enters zone '{zone.name}' during {s.name} at t = {t:.2f} s "
-                f"({value:.3g} m inside its radius {zone.radius:g} m plus sampling margin)")
+                f"({value:.3g} m inside its radius {zone.radius:g} m plus safety radius and sampling margin)")

@@ -1,0 +1,88 @@
+"""Double integrator x'' = u: position and velocity states, acceleration input."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from ntgdsl.dynamics.base import FlatModel, LinearRows, SegmentColumns, speed_polygon_rows
+
+if TYPE_CHECKING:
+    from ntgdsl.bspline import SplineBasis
+    from ntgdsl.mission import Robot
+
+
+class DoubleIntegrator(FlatModel):
+    r"""Planar double integrator: state (position, velocity), input acceleration.
+
+    Flat output: position. Bounds |v| <= ``max_speed`` [m/s] (linear, on the control points of
+    z' against ``max_speed * T``) and |a| <= ``max_accel`` [m/s^2] (on the control points of z''
+    against ``max_accel * T^2``: nonlinear in T, see :class:`ntgdsl.terms.acceleration.AccelerationTerm`),
+    both as regular polygons inscribed in the circles, so they hold at every tau.
+    Velocity is continuous across segments in physical time,
+    :math:`z'_g(1) / T_g = z'_{g+1}(0) / T_{g+1}` (bilinear; :class:`ntgdsl.terms.boundary.VelocityContinuityTerm`).
+    Starts with ``start_velocity`` (default at rest) and ends at rest unless ``end_at_rest = false``.
+    """
+
+    name: ClassVar[str] = "double_integrator"
+    keys: ClassVar[tuple[str, ...]] = ("max_speed", "max_accel", "start_velocity", "end_at_rest")
+    continuous_derivatives: ClassVar[int] = 1
+
+    @classmethod
+    def _validate(cls, robot: Robot) -> list[tuple[str, str]]:
+        out = cls._positive(robot, "max_speed", "m/s") + cls._positive(robot, "max_accel", "m/s^2")
+        if robot.start_velocity is not None and robot.max_speed and np.hypot(*robot.start_velocity) > robot.max_speed:
+            out.append(("start_velocity", f"speed {np.hypot(*robot.start_velocity):.3g} m/s exceeds max_speed {robot.max_speed} m/s"))
+        return out
+
+    @classmethod
+    def speed_bound(cls, robot: Robot) -> float:
+        assert robot.max_speed is not None
+        return float(robot.max_speed)
+
+    @classmethod
+    def min_travel_time(cls, robot: Robot, delta: np.ndarray, slack: float) -> float:
+        return max(float(np.hypot(*delta)) - slack, 0.0) / cls.speed_bound(robot)
+
+    @classmethod
+    def initial_speed_fraction(cls) -> float:
+        return 0.5
+
+    @classmethod
+    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows,
+                            facets: int) -> None:
+        speed_polygon_rows(basis, cols, cls.speed_bound(robot), facets, rows)
+
+    @classmethod
+    def robot_constraints(cls, robot: Robot, basis: SplineBasis, cols: list[SegmentColumns], rows: LinearRows) -> None:
+        D = basis.derivative_control_map(1).toarray()
+        v0 = robot.start_velocity or (0.0, 0.0)
+        first, last = cols[0], cols[-1]
+        for ax, c in enumerate(("x", "y")):
+            cf = getattr(first, c)
+            # z'(0) - v0 T_0 = 0  (z'(0) is the first derivative control point)
+            nz = np.flatnonzero(D[0])
+            rows.add(np.zeros(len(nz) + 1, int), np.concatenate([cf[nz], [first.T]]),
+                     np.concatenate([D[0, nz], [-v0[ax]]]), np.zeros(1), np.zeros(1), "start_velocity", np.zeros(1))
+            if robot.end_at_rest is not False:
+                cl = getattr(last, c)
+                nz = np.flatnonzero(D[-1])
+                rows.add(np.zeros(len(nz), int), cl[nz], D[-1, nz], np.zeros(1), np.zeros(1), "end_at_rest", np.ones(1))
+
+    @classmethod
+    def terms(cls, tr, robot_index: int) -> list:
+        from ntgdsl.terms.acceleration import AccelerationTerm
+        from ntgdsl.terms.boundary import VelocityContinuityTerm
+
+        out = [AccelerationTerm(tr, robot_index)]
+        if len(tr.timeline.robot_segments[robot_index]) > 1:
+            out.append(VelocityContinuityTerm(tr, robot_index))
+        return out
+
+    @classmethod
+    def state(cls, robot: Robot, basis: SplineBasis, cx: np.ndarray, cy: np.ndarray, T: float,
+              tau: np.ndarray) -> dict[str, np.ndarray]:
+        B0, B1, B2 = (basis.collocation(tau, d) for d in range(3))
+        return {"x": B0 @ cx, "y": B0 @ cy, "vx": (B1 @ cx) / T, "vy": (B1 @ cy) / T,
+                "ax": (B2 @ cx) / T**2, "ay": (B2 @ cy) / T**2}

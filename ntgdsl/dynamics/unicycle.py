@@ -1,0 +1,87 @@
+"""Kinematic unicycle: x' = v cos(theta), y' = v sin(theta), theta' = omega."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from ntgdsl.dynamics.base import FlatModel, LinearRows, SegmentColumns, speed_polygon_rows
+
+if TYPE_CHECKING:
+    from ntgdsl.bspline import SplineBasis
+    from ntgdsl.mission import Robot
+
+
+class Unicycle(FlatModel):
+    r"""Kinematic unicycle with speed and turn-rate bounds.
+
+    Flat output: position. Heading :math:`\theta = \operatorname{atan2}(\dot y, \dot x)`, speed
+    :math:`v = |\dot z|`, turn rate :math:`\omega = (\dot x \ddot y - \dot y \ddot x) / v^2`.
+    |v| <= ``max_speed`` is linear on the control points of z'; |omega| <= ``max_turn_rate`` is
+    imposed as :math:`|x' y'' - y' x''| \le \omega_{max} T |z'|^2` at samples (nonlinear,
+    :class:`ntgdsl.terms.turn_rate.TurnRateTerm`). The heading starts at ``start_heading``
+    (z'(0) along it) and is continuous across segments (z' directions agree).
+    """
+
+    name: ClassVar[str] = "unicycle"
+    keys: ClassVar[tuple[str, ...]] = ("max_speed", "max_turn_rate", "start_heading")
+    continuous_derivatives: ClassVar[int] = 1
+
+    @classmethod
+    def _validate(cls, robot: Robot) -> list[tuple[str, str]]:
+        out = cls._positive(robot, "max_speed", "m/s") + cls._positive(robot, "max_turn_rate", "rad/s")
+        return out
+
+    @classmethod
+    def speed_bound(cls, robot: Robot) -> float:
+        assert robot.max_speed is not None
+        return float(robot.max_speed)
+
+    @classmethod
+    def min_travel_time(cls, robot: Robot, delta: np.ndarray, slack: float) -> float:
+        return max(float(np.hypot(*delta)) - slack, 0.0) / cls.speed_bound(robot)
+
+    @classmethod
+    def initial_speed_fraction(cls) -> float:
+        return 0.5
+
+    @classmethod
+    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows,
+                            facets: int) -> None:
+        speed_polygon_rows(basis, cols, cls.speed_bound(robot), facets, rows)
+
+    @classmethod
+    def robot_constraints(cls, robot: Robot, basis: SplineBasis, cols: list[SegmentColumns], rows: LinearRows) -> None:
+        D = basis.derivative_control_map(1).toarray()
+        th = robot.start_heading or 0.0
+        c, s = math.cos(th), math.sin(th)
+        first = cols[0]
+        nz = np.flatnonzero(D[0])
+        cc = np.concatenate([first.x[nz], first.y[nz]])
+        # z'(0) along the heading: -sin x' + cos y' = 0, cos x' + sin y' >= 0
+        rows.add(np.zeros(2 * len(nz), int), cc, np.concatenate([-s * D[0, nz], c * D[0, nz]]), np.zeros(1),
+                 np.zeros(1), "start_heading", np.zeros(1))
+        rows.add(np.zeros(2 * len(nz), int), cc, np.concatenate([c * D[0, nz], s * D[0, nz]]), np.zeros(1),
+                 np.full(1, np.inf), "start_heading", np.zeros(1))
+
+    @classmethod
+    def terms(cls, tr, robot_index: int) -> list:
+        from ntgdsl.terms.boundary import HeadingContinuityTerm
+        from ntgdsl.terms.turn_rate import TurnRateTerm
+
+        out = [TurnRateTerm(tr, robot_index)]
+        if len(tr.timeline.robot_segments[robot_index]) > 1:
+            out.append(HeadingContinuityTerm(tr, robot_index))
+        return out
+
+    @classmethod
+    def state(cls, robot: Robot, basis: SplineBasis, cx: np.ndarray, cy: np.ndarray, T: float,
+              tau: np.ndarray) -> dict[str, np.ndarray]:
+        B0, B1, B2 = (basis.collocation(tau, d) for d in range(3))
+        x1, y1, x2, y2 = B1 @ cx, B1 @ cy, B2 @ cx, B2 @ cy
+        sp2 = x1**2 + y1**2
+        omega = np.where(sp2 > 1e-12, (x1 * y2 - y1 * x2) / np.maximum(sp2, 1e-12) / T, 0.0)
+        return {"x": B0 @ cx, "y": B0 @ cy, "vx": x1 / T, "vy": y1 / T, "heading": np.arctan2(y1, x1),
+                "turn_rate": omega}

@@ -1,0 +1,116 @@
+"""Conditions that tie consecutive segments of one robot together in physical time."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from ntgdsl.terms.base import Linearization, Term
+
+
+class _BoundaryTerm(Term):
+    """Rows on z'_g(1) (last derivative control point) and z'_h(0) (first) of consecutive segments g, h."""
+
+    screened: ClassVar[bool] = False
+
+    def __init__(self, tr, robot_index: int) -> None:
+        super().__init__(tr)
+        gids = list(tr.timeline.robot_segments[robot_index])
+        self.pairs = list(zip(gids[:-1], gids[1:]))
+        D = tr.basis.derivative_control_map(1).toarray()
+        self.d_last, self.d_first = D[-1], D[0]
+        self.nz_last, self.nz_first = np.flatnonzero(D[-1]), np.flatnonzero(D[0])
+
+    def _ends(self, v):
+        C = self.tr.layout.coefficients(v)
+        T = v[self.tr.layout.T_slice]
+        out = []
+        for g, h in self.pairs:
+            out.append((C[g] @ self.d_last, C[h] @ self.d_first, T[g], T[h]))
+        return out
+
+    def _cols(self, g, h):
+        L, p = self.tr.layout, self.tr.basis.n_coefficients
+        cg, ch = L.cols(g), L.cols(h)
+        return cg, ch
+
+
+class VelocityContinuityTerm(_BoundaryTerm):
+    r"""``z'_g(1) T_h - z'_h(0) T_g = 0`` per axis (two rows each: <= 0 and >= 0); units [m s]."""
+
+    kind: ClassVar[str] = "velocity_continuity"
+
+    def values(self, v):
+        vals = []
+        for a, b, Tg, Th in self._ends(v):
+            e = a * Th - b * Tg
+            vals += [e[0], -e[0], e[1], -e[1]]
+        return np.arange(len(vals)), np.array(vals)
+
+    def linearize(self, v, ids):
+        ends = self._ends(v)
+        allv = self.values(v)[1]
+        rows, cols, data = [], [], []
+        for r, rid in enumerate(ids):
+            k, rem = divmod(int(rid), 4)
+            ax, sign = divmod(rem, 2)
+            sign = -1.0 if sign else 1.0
+            g, h = self.pairs[k]
+            a, b, Tg, Th = ends[k]
+            cg, ch = self._cols(g, h)
+            xg, xh = (cg.x, ch.x) if ax == 0 else (cg.y, ch.y)
+            cs = list(xg[self.nz_last]) + list(xh[self.nz_first]) + [ch.T, cg.T]
+            vs = list(sign * Th * self.d_last[self.nz_last]) + list(-sign * Tg * self.d_first[self.nz_first]) + [sign * a[ax], -sign * b[ax]]
+            rows += [r] * len(cs)
+            cols += cs
+            data += vs
+        return Linearization(ids, allv[ids], np.array(rows, int), np.array(cols, int), np.array(data))
+
+    def describe(self, v, row_id, value):
+        k = int(row_id) // 4
+        g, h = self.pairs[k]
+        sg, sh = self.tr.timeline.segments[g], self.tr.timeline.segments[h]
+        return f"velocity continuity: {sg.robot} velocity jumps between {sg.name} and {sh.name}"
+
+
+class HeadingContinuityTerm(_BoundaryTerm):
+    r"""Heading continuity of a unicycle: ``cross(z'_g(1), z'_h(0)) = 0`` (two rows) and ``-dot <= 0``."""
+
+    kind: ClassVar[str] = "heading_continuity"
+
+    def values(self, v):
+        vals = []
+        for a, b, _, _ in self._ends(v):
+            cr = a[0] * b[1] - a[1] * b[0]
+            vals += [cr, -cr, -(a @ b)]
+        return np.arange(len(vals)), np.array(vals)
+
+    def linearize(self, v, ids):
+        ends = self._ends(v)
+        allv = self.values(v)[1]
+        rows, cols, data = [], [], []
+        for r, rid in enumerate(ids):
+            k, kind = divmod(int(rid), 3)
+            g, h = self.pairs[k]
+            a, b, _, _ = ends[k]
+            cg, ch = self._cols(g, h)
+            if kind < 2:
+                s = 1.0 if kind == 0 else -1.0
+                # d cross / d a = (b1, -b0), d cross / d b = (-a1, a0)
+                ga, gb = s * np.array([b[1], -b[0]]), s * np.array([-a[1], a[0]])
+            else:
+                ga, gb = -b, -a
+            for axis, (colg, colh) in enumerate(((cg.x, ch.x), (cg.y, ch.y))):
+                cs = list(colg[self.nz_last]) + list(colh[self.nz_first])
+                vs = list(ga[axis] * self.d_last[self.nz_last]) + list(gb[axis] * self.d_first[self.nz_first])
+                rows += [r] * len(cs)
+                cols += cs
+                data += vs
+        return Linearization(ids, allv[ids], np.array(rows, int), np.array(cols, int), np.array(data))
+
+    def describe(self, v, row_id, value):
+        k = int(row_id) // 3
+        g, h = self.pairs[k]
+        sg, sh = self.tr.timeline.segments[g], self.tr.timeline.segments[h]
+        return f"heading continuity: {sg.robot} heading jumps between {sg.name} and {sh.name}"
