@@ -296,9 +296,23 @@ class Sqp:
             actual = phi - phi_t
             ratio = actual / predicted if predicted > 0 else (1.0 if actual >= 0 else -1.0)
             step = float(np.max(np.abs(d) / self.scale)) if n else 0.0
-            accepted = ratio > self.eta_accept and actual >= 0
             # rows violated at the trial but not in this QP: watch them from now on
             new_rows = self._grow_sticky(rows, vals, vals_t)
+            if ratio < self.eta_good and not new_rows and len(rows.c) and predicted > 0:
+                # second-order correction (Nocedal & Wright 18.3): the same QP with the constraint values
+                # at the trial point, which pulls the step back onto curved constraints
+                soc = self._second_order_correction(qp, rows, v, d, x_prev)
+                if soc is not None:
+                    d2, res2 = soc
+                    qp_t += res2.solve_time
+                    qp_iters += res2.iterations
+                    v2 = v + d2
+                    phi2, J2, V2, vals2 = self.merit(v2, mu)
+                    ratio2 = (phi - phi2) / predicted
+                    if ratio2 > ratio and not self._grow_sticky(rows, vals, vals2):
+                        d, res, v_try, phi_t, J_t, V_t, vals_t = d2, res2, v2, phi2, J2, V2, vals2
+                        actual, ratio = phi - phi2, ratio2
+            accepted = ratio > self.eta_accept and actual >= 0
             if accepted:
                 self._store_duals(rows, res.y, len(self.kept_linear))
                 v, phi, J, V, vals = v_try, phi_t, J_t, V_t, vals_t
@@ -331,6 +345,23 @@ class Sqp:
                 status = Status.CONVERGED if feasible else Status.INFEASIBLE
                 break
         return self._finish(status, v, mu, history, t_start, message, build_t, qp_t, qp_iters)
+
+    def _second_order_correction(self, qp: QP, rows: _Rows, v: np.ndarray, d: np.ndarray, x0):
+        c_new = []
+        for term, ids in rows.parts:
+            c_new.append(term.linearize(v + d, ids).value)
+        c_new = np.concatenate(c_new)
+        m_lin = len(self.kept_linear)
+        u = qp.u.copy()
+        u[m_lin:] = -(c_new - rows.J @ d)
+        qp2 = QP(qp.P, qp.q, qp.A, qp.l, u, qp.lb, qp.ub)
+        try:
+            res = self.backend.solve(qp2, x0 if x0 is not None and len(x0) == qp.n else None, None)
+        except BackendError:
+            return None
+        if res.x is None or not res.status.usable:
+            return None
+        return res.x[: self.tr.layout.n], res
 
     def _grow_sticky(self, rows: _Rows, vals: list, vals_t: list) -> bool:
         """Watch rows violated at the trial point that the QP did not contain; True if any can enter it."""
