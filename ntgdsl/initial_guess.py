@@ -35,23 +35,63 @@ def _places(tr: Transcription) -> dict[int, np.ndarray]:
     return out
 
 
+def detour(a: np.ndarray, b: np.ndarray, zones: list[tuple[np.ndarray, float]], depth: int = 0) -> list[np.ndarray]:
+    """A polyline from a to b [m] that passes keep-out circles (centre, radius) on their near side."""
+    if depth > 6:
+        return [a, b]
+    ab = b - a
+    L2 = float(ab @ ab)
+    worst, best = 0.0, None
+    for c, r in zones:
+        s = 0.0 if L2 == 0 else float(np.clip((c - a) @ ab / L2, 0.0, 1.0))
+        closest = a + s * ab
+        gap = float(np.hypot(*(closest - c)))
+        if gap < r and 0.0 < s < 1.0 and r - gap > worst:
+            worst, best = r - gap, (c, r, closest, gap)
+    if best is None:
+        return [a, b]
+    c, r, closest, gap = best
+    side = (closest - c) / gap if gap > 1e-9 else np.array([-ab[1], ab[0]]) / np.sqrt(L2)
+    via = c + side * r * 1.25
+    left = detour(a, via, zones, depth + 1)
+    return left[:-1] + detour(via, b, zones, depth + 1)
+
+
+def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
+    """Initial polyline of every transit segment, around the keep-out zones."""
+    m = tr.mission
+    places = _places(tr)
+    out = {}
+    for ri, robot in enumerate(m.robots):
+        zones = [(np.asarray(z.center, dtype=float), z.radius + robot.safety_radius + 2.0) for z in m.zones]
+        here = np.asarray(robot.start, dtype=float)
+        for g in tr.timeline.robot_segments[ri]:
+            if tr.timeline.segments[g].kind == "transit":
+                nxt = places[g + 1]
+                out[g] = detour(here, nxt, zones)
+                here = nxt
+    return out
+
+
+def _length(path: list[np.ndarray]) -> np.ndarray:
+    """Displacement-equivalent of a polyline for travel-time bounds (its length along x and y)."""
+    steps = np.abs(np.diff(np.array(path), axis=0))
+    return steps.sum(axis=0)
+
+
 def initial_durations(tr: Transcription) -> np.ndarray:
     """Durations [s] of a schedule satisfying the temporal network."""
     net = tr.network
     tl = tr.timeline
     m = tr.mission
-    places = _places(tr)
+    paths = _paths(tr)
     pref = net.min_duration.copy()
     for ri, robot in enumerate(m.robots):
         model = MODELS[robot.dynamics]
-        here = np.asarray(robot.start, dtype=float)
         for g in tl.robot_segments[ri]:
-            s = tl.segments[g]
-            if s.kind == "transit":
-                nxt = places[g + 1]
-                need = model.min_travel_time(robot, nxt - here, 0.0) / model.initial_speed_fraction()
+            if tl.segments[g].kind == "transit":
+                need = model.min_travel_time(robot, _length(paths[g]), 0.0) / model.initial_speed_fraction()
                 pref[g] = max(pref[g], need)
-                here = nxt
     edges = list(net.edges) + [Edge(s.end_node, s.start_node, -pref[s.gid], "initial guess")
                                for s in tl.segments]
     if negative_cycle(tl.n_nodes, edges) is None:
@@ -69,13 +109,19 @@ def initial_guess(tr: Transcription) -> np.ndarray:
     v = np.zeros(L.n)
     v[L.T_slice] = initial_durations(tr)
     places = _places(tr)
+    paths = _paths(tr)
     gr = basis.greville
     for ri, robot in enumerate(tr.mission.robots):
-        here = np.asarray(robot.start, dtype=float)
         for g in tr.timeline.robot_segments[ri]:
-            nxt = places[g] if g in places else places[g + 1]
             c = L.cols(g)
-            v[c.x] = here[0] + (nxt[0] - here[0]) * gr
-            v[c.y] = here[1] + (nxt[1] - here[1]) * gr
-            here = nxt
+            if g in places:  # action: hold the point
+                v[c.x], v[c.y] = places[g][0], places[g][1]
+                continue
+            # transit: control points on the polyline, at Greville abscissae of its arc length
+            P = np.array(paths[g])
+            seg = np.hypot(*np.diff(P, axis=0).T)
+            s = np.concatenate([[0.0], np.cumsum(seg)])
+            s = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(P))
+            v[c.x] = np.interp(gr, s, P[:, 0])
+            v[c.y] = np.interp(gr, s, P[:, 1])
     return v

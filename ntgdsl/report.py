@@ -289,10 +289,15 @@ def _plain(v: Any) -> Any:
 
 def _worker_main(conn: Any) -> None:
     """Loop of the worker process: receive (mission, backend, time limit, label, repeat), send a Run."""
+    import signal
     import warnings
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it kills this process
     logging.disable(logging.CRITICAL)
     warnings.simplefilter("ignore")
+    import ntgdsl  # noqa: F401 - imported before "ready", so start-up does not count against a solve's limit
+
+    conn.send("ready")
     while True:
         try:
             task = conn.recv()
@@ -311,6 +316,9 @@ class Worker:
     the calling process would; only a kill (or a crash) costs a restart.
     """
 
+    start_timeout = 120.0
+    """Seconds to wait for a new worker to import ntg."""
+
     def __init__(self) -> None:
         self._proc: Any = None
         self._conn: Any = None
@@ -324,6 +332,13 @@ class Worker:
         self._proc.start()
         child.close()
         self._conn = parent
+        try:
+            if parent.poll(self.start_timeout) and parent.recv() == "ready":
+                return
+        except (EOFError, OSError):
+            pass
+        self._stop(kill=True)
+        raise RuntimeError(f"the comparison's worker process did not start within {self.start_timeout:g} s")
 
     def run(self, mission: Mission, backend: str, time_limit: float | None, label: str, repeat: int,
             hard_limit: float | None) -> Run:
@@ -346,7 +361,7 @@ class Worker:
         wall = time.perf_counter() - t0
         self._stop(kill=True)
         return Run(label, str(mission.source), backend, repeat, TIME_LIMIT,
-                   message=f"no answer after {wall:.3g} s (time limit {time_limit:g} s): worker killed",
+                   message=f"no answer after {wall:.3g} s (time limit {_f(time_limit, 'g', 'none')} s): worker killed",
                    wall_time=wall)
 
     def _stop(self, kill: bool = False) -> None:
@@ -368,8 +383,12 @@ class Worker:
             self._proc = self._conn = None
 
     def close(self) -> None:
-        """Stop the worker process."""
+        """Stop the worker process (after its current solve)."""
         self._stop(kill=False)
+
+    def kill(self) -> None:
+        """Stop the worker process now."""
+        self._stop(kill=True)
 
 
 def mission_labels(missions: Sequence[Mission]) -> list[str]:
@@ -431,6 +450,8 @@ def run_comparison(missions: Sequence[Mission], backends: Sequence[str], repeats
                     if progress:
                         progress(run, "")
     except KeyboardInterrupt as e:
+        if worker is not None:
+            worker.kill()
         e.runs = runs  # type: ignore[attr-defined]
         raise
     finally:
@@ -671,9 +692,27 @@ def package_versions(names: Sequence[str] = PACKAGES) -> dict[str, str]:
     return out
 
 
+def source_revision() -> str:
+    """``git <commit>`` of the ntg source tree (``+ local changes`` when dirty), or "" outside a git checkout."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, timeout=5)
+        if head.returncode != 0:
+            return ""
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return f"git {head.stdout.strip()}" + (" + local changes" if dirty else "")
+
+
 def environment() -> dict[str, Any]:
     """Date, machine, Python and package versions, for the report header."""
     return {
+        "source": source_revision(),
         "date": datetime.now().astimezone().isoformat(timespec="seconds"),
         "cpu": cpu_model(),
         "cores": os.cpu_count(),
@@ -878,7 +917,7 @@ def plot_runtime(summary: Summary, path: Path) -> Path:
             if share > 0.07:
                 ax2.text(left + share / 2, y, f"{share:.0%}", ha="center", va="center", fontsize=7, color="white")
             left += share
-        ax2.text(1.01, y, f"{total * 1e3:.0f} ms", va="center", fontsize=8)
+        ax2.text(1.01, y, f"{total * 1e3:.0f} ms" if total < 10 else f"{total:.1f} s", va="center", fontsize=8)
     ax2.set_yticks(range(len(labels)), labels, fontsize=8)
     ax2.invert_yaxis()
     ax2.set_xlim(0, 1.12)
@@ -932,6 +971,7 @@ def markdown(summary: Summary, meta: dict[str, Any], figures: dict[str, str]) ->
           f"| platform | {env.get('platform', '')} |",
           f"| Python | {env.get('python_implementation', '')} {env.get('python', '')} |",
           f"| packages | {', '.join(f'{k} {v}' for k, v in pk.items())} |",
+          f"| ntg source | {env.get('source') or 'not a git checkout'} |",
           f"| command | `{st.get('command', '')}` |",
           f"| missions | {', '.join(f'`{s}`' for s in st.get('files', []))} |",
           f"| backends | {', '.join(st.get('backends', []))} |",
@@ -941,8 +981,8 @@ def markdown(summary: Summary, meta: dict[str, Any], figures: dict[str, str]) ->
           "checked by the SQP between iterations)"
           + (f"; a worker process is killed after {_f(st.get('hard_limit'), 'g')} s |" if st.get("isolate")
              else "; solved in the calling process (no hard stop) |"),
-          f"| elapsed | {_f(st.get('elapsed'), '.1f')} s for the whole comparison |"
-          + (" **interrupted**: partial results |" if st.get("interrupted") else ""),
+          f"| elapsed | {_f(st.get('elapsed'), '.1f')} s for the whole comparison"
+          + ("; **interrupted**: partial results |" if st.get("interrupted") else " |"),
           ""]
     L += ["## Summary per backend", "",
           "| backend | success rate | missions solved | shifted geo. mean [ms] | relative (shift 10 ms) | "

@@ -281,9 +281,24 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
     from ntgdsl.terms.formation import formation_segments
 
     for f in mission.formations:
+        segs = formation_segments(_Proxy(mission, tl), f)
+        if f.max_distance is not None:
+            # relative control points C_i,k - C_j,k inside the polygon inscribed in the d_max circle
+            apothem = f.max_distance * np.cos(np.pi / nf)
+            for a in range(len(f.robots)):
+                for b in range(a + 1, len(f.robots)):
+                    for ga, gb in zip(segs[a], segs[b]):
+                        ca, cb = L.cols(ga), L.cols(gb)
+                        i_idx, f_idx = (x.ravel() for x in np.meshgrid(np.arange(p), np.arange(nf), indexing="ij"))
+                        nr = len(i_idx)
+                        r_ = np.tile(np.arange(nr), 4)
+                        c_ = np.concatenate([ca.x[i_idx], cb.x[i_idx], ca.y[i_idx], cb.y[i_idx]])
+                        v_ = np.concatenate([normals[f_idx, 0], -normals[f_idx, 0], normals[f_idx, 1], -normals[f_idx, 1]])
+                        rows.add(r_, c_, v_, np.full(nr, -np.inf), np.full(nr, apothem), "formation_max_distance",
+                                 basis.greville[i_idx])
+                        label_block("formation_max_distance", f"{f.robots[a]}", tl.segments[ga].name, basis.greville[i_idx])
         if f.offsets is None:
             continue
-        segs = formation_segments(_Proxy(mission, tl), f)
         for j in range(1, len(f.robots)):
             for g0, gj in zip(segs[0], segs[j]):
                 a, b = L.cols(g0), L.cols(gj)

@@ -193,8 +193,213 @@ FEASIBLE: dict[str, Callable[[], str]] = {
 """The small missions that have a solution, by name."""
 
 
+# --------------------------------------------------------------------------- other dynamics
+
+
+def di_two_targets() -> str:
+    """A double integrator (|v| <= 4 m/s, |a| <= 2 m/s^2) from rest at the origin to t1 = (15, 5) and
+    t2 = (25, 15), ending at rest; keep-out zone z1 of radius 2 m at (21, 9) between the targets, inflated
+    by the robot's safety radius of 1 m."""
+    return _header("di_two_targets", "double integrator, two targets, a keep-out zone, a safety radius") + """
+[[targets]]
+name = "t1"
+position = [15.0, 5.0]
+radius = 2.0
+
+[[targets]]
+name = "t2"
+position = [25.0, 15.0]
+radius = 2.0
+
+[[zones]]
+name = "z1"
+center = [21.0, 9.0]
+radius = 2.0
+
+[[robots]]
+name = "r1"
+dynamics = "double_integrator"
+start = [0.0, 0.0]
+max_speed = 4.0
+max_accel = 2.0
+safety_radius = 1.0
+activities = [
+  { name = "look1", target = "t1", min_duration = 1.0 },
+  { name = "look2", target = "t2", min_duration = 1.0 },
+]
+"""
+
+
+def di_moving_start() -> str:
+    """Two double integrators, separation 1 m: r1 starts at (0, 0) moving at (2, 1) m/s and need not stop
+    (``end_at_rest = false``) after looking at t1 = (12, 0); r2 starts at rest at (0, 6), looks at t2 = (12, 8)
+    and stops."""
+    return _header("di_moving_start", "double integrators with a start velocity, one not ending at rest",
+                   separation=1.0) + """
+[[targets]]
+name = "t1"
+position = [12.0, 0.0]
+radius = 2.0
+
+[[targets]]
+name = "t2"
+position = [12.0, 8.0]
+radius = 2.0
+
+[[robots]]
+name = "r1"
+dynamics = "double_integrator"
+start = [0.0, 0.0]
+max_speed = 4.0
+max_accel = 2.0
+start_velocity = [2.0, 1.0]
+end_at_rest = false
+activities = [{ name = "look", target = "t1", min_duration = 1.0 }]
+
+[[robots]]
+name = "r2"
+dynamics = "double_integrator"
+start = [0.0, 6.0]
+max_speed = 4.0
+max_accel = 2.0
+activities = [{ name = "look", target = "t2", min_duration = 1.0 }]
+"""
+
+
+def unicycle_heading() -> str:
+    """A unicycle (|v| <= 3 m/s, |turn rate| <= 0.5 rad/s) starting at the origin heading north (pi/2)
+    visits t1 = (10, 10) then t2 = (20, 0)."""
+    return _header("unicycle_heading", "unicycle with a start heading, two targets") + """
+[[targets]]
+name = "t1"
+position = [10.0, 10.0]
+radius = 2.0
+
+[[targets]]
+name = "t2"
+position = [20.0, 0.0]
+radius = 2.0
+
+[[robots]]
+name = "r1"
+dynamics = "unicycle"
+start = [0.0, 0.0]
+max_speed = 3.0
+max_turn_rate = 0.5
+start_heading = 1.5707963267948966
+activities = [
+  { name = "look1", target = "t1", min_duration = 1.0 },
+  { name = "look2", target = "t2", min_duration = 1.0 },
+]
+"""
+
+
+def unicycle_zone() -> str:
+    """A unicycle (|v| <= 3 m/s, |turn rate| <= 0.3 rad/s) starting at the origin heading 0.3 rad reaches
+    t1 = (20, 0) around keep-out zone z1 of radius 3 m at (10, 0); the turn rate shapes the detour."""
+    return _header("unicycle_zone", "unicycle with a start heading, around a keep-out zone") + """
+[[targets]]
+name = "t1"
+position = [20.0, 0.0]
+radius = 2.0
+
+[[zones]]
+name = "z1"
+center = [10.0, 0.0]
+radius = 3.0
+
+[[robots]]
+name = "r1"
+dynamics = "unicycle"
+start = [0.0, 0.0]
+max_speed = 3.0
+max_turn_rate = 0.3
+start_heading = 0.3
+activities = [{ name = "look", target = "t1", min_duration = 1.0 }]
+"""
+
+
+# --------------------------------------------------------------------------- formations
+
+
+def formation_trio(phase: str = "both") -> str:
+    """r1, r2, r3 from (0, 0), (4, 0), (0, 4) to t1 = (20, 10) of radius 4 m, in formation ``wedge`` during
+    ``phase`` of their activity ``go``: pairwise 1.5 m <= distance <= 6 m; mission separation 1 m."""
+    robots = "".join(f"""
+[[robots]]
+name = "{name}"
+start = [{x!r}, {y!r}]
+max_input = [3.0, 3.0]
+activities = [{{ name = "go", target = "t1", min_duration = 1.0 }}]
+""" for name, x, y in (("r1", 0.0, 0.0), ("r2", 4.0, 0.0), ("r3", 0.0, 4.0)))
+    return _header("formation_trio", "three robots in formation", separation=1.0) + """
+[[targets]]
+name = "t1"
+position = [20.0, 10.0]
+radius = 4.0
+""" + robots + f"""
+[[formations]]
+name = "wedge"
+robots = ["r1", "r2", "r3"]
+activity = "go"
+phase = "{phase}"
+min_distance = 1.5
+max_distance = 6.0
+"""
+
+
+def formation_offsets() -> str:
+    """r1 at (0, 0) and r2 at (0, 2) (double integrators) keep r2 exactly 2 m north of r1 (offsets) on the
+    transit to t1 = (15, 5) of radius 3 m and while they look at it; separation 1 m."""
+    return _header("formation_offsets", "two robots with fixed relative positions", separation=1.0) + """
+[[targets]]
+name = "t1"
+position = [15.0, 5.0]
+radius = 3.0
+
+[[robots]]
+name = "r1"
+dynamics = "double_integrator"
+start = [0.0, 0.0]
+max_speed = 4.0
+max_accel = 2.0
+activities = [{ name = "look", target = "t1", min_duration = 1.0 }]
+
+[[robots]]
+name = "r2"
+dynamics = "double_integrator"
+start = [0.0, 2.0]
+max_speed = 4.0
+max_accel = 2.0
+activities = [{ name = "look", target = "t1", min_duration = 1.0 }]
+
+[[formations]]
+name = "pair"
+robots = ["r1", "r2"]
+activity = "look"
+phase = "both"
+offsets = [[0.0, 0.0], [0.0, 2.0]]
+"""
+
+
+OTHER_DYNAMICS: dict[str, Callable[[], str]] = {
+    "di_two_targets": di_two_targets,
+    "di_moving_start": di_moving_start,
+    "unicycle_heading": unicycle_heading,
+    "unicycle_zone": unicycle_zone,
+}
+"""Small feasible missions of the double integrator and the unicycle, by name."""
+
+FORMATIONS: dict[str, Callable[[], str]] = {
+    "formation_trio": formation_trio,
+    "formation_offsets": formation_offsets,
+}
+"""Small feasible formation missions, by name."""
+
+
 def load(factory: Callable[[], str] | str) -> Mission:
     """The validated mission of a factory (or its name in :data:`FEASIBLE`, or ``"infeasible_separation"``)."""
     if isinstance(factory, str):
-        factory = FEASIBLE.get(factory) or {"infeasible_separation": infeasible_separation}[factory]
+        factory = (FEASIBLE.get(factory) or OTHER_DYNAMICS.get(factory) or FORMATIONS.get(factory)
+                   or {"infeasible_separation": infeasible_separation}[factory])
     return loads_mission(factory(), source=f"<{factory.__name__}>")

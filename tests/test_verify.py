@@ -354,3 +354,315 @@ def test_actions_found_by_kind_not_by_name():
     assert verify(far)["target_region"].ok
     off = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.cols(g_action).x[7], v[tr.layout.cols(g_action).x[7]] + 20))
     assert not verify(off)["target_region"].ok
+
+
+# --------------------------------------------------------------------------- other dynamics, zones, formations
+
+DYNAMICS_OK = ["di_two_targets", "di_moving_start", "formation_trio", "formation_offsets"]
+"""Missions of the new models that the library solves to a verified plan (the unicycles are in
+test_dynamics.py: their turn rate is imposed at samples only, and they may pivot at rest)."""
+
+
+@pytest.mark.parametrize("name", DYNAMICS_OK)
+def test_passes_on_other_dynamics_and_formations(solved, name):
+    rep = verify(solved(name))
+    assert rep.ok, str(rep)
+
+
+@pytest.mark.parametrize("name", ["di_two_targets", "unicycle_zone", "formation_trio", "formation_offsets"])
+def test_new_checks_do_not_use_the_transcription(solved, monkeypatch, name):
+    sol = solved(name)
+    before = str(verify(sol))
+    tr = sol.transcription
+
+    def boom(*a, **k):
+        raise AssertionError("verify must not call the transcription's evaluation")
+
+    monkeypatch.setattr(tr, "positions", boom)
+    monkeypatch.setattr(tr, "A", None)
+    monkeypatch.setattr(tr, "terms", [])
+    monkeypatch.setattr(tr.basis, "collocation", boom)
+    monkeypatch.setattr(tr.basis, "derivative_control_map", boom)
+    assert str(verify(sol)) == before
+
+
+def test_speed_and_acceleration_exceeded(solved):
+    sol = solved("di_two_targets")
+    g = seg(sol, "r1", "to_look1")
+    f = 0.999
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), f * v[tr.layout.T(g)])))
+    ok = verify(sol)
+    # |v| scales with 1/T, |a| with 1/T^2; to_look1 holds the worst of both
+    c = rep["acceleration"]
+    assert not c.ok and c.unit == "m/s^2" and c.where == "to_look1"
+    assert c.worst == pytest.approx((ok["acceleration"].worst + 2.0) / f**2 - 2.0, rel=1e-6)
+    s = rep["speed"]
+    assert s.where == "to_look1" and s.worst == pytest.approx((ok["speed"].worst + 4.0) / f - 4.0, rel=1e-6)
+    assert not rep["velocity_continuity"].ok  # the end velocity of to_look1 changed too
+    assert rep["start"].ok and rep["continuity"].ok and rep["start_velocity"].ok
+
+
+def test_velocity_jump_between_segments(solved):
+    sol = solved("di_two_targets")
+    g = seg(sol, "r1", "to_look1")
+    delta = 0.01
+
+    def edit(v, tr):
+        v[tr.layout.cols(g).x[-2]] -= delta  # the end point stays, z'(1) changes
+
+    rep = verify(corrupt(sol, edit))
+    c = rep["velocity_continuity"]
+    T = sol.durations[g]
+    # z'(1) = (k - 1) (c_{p-1} - c_{p-2}) / (1 - t_{p-1}) = 5 / 0.25 (...) for k = 6, l = 4, m = 3
+    assert not c.ok and c.where == "to_look1->look1"
+    assert c.worst == pytest.approx(20 * delta / T, rel=1e-6)
+    assert rep["continuity"].ok
+    # the tolerance is 1e-3 m/s
+    small_edit = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.cols(g).x[-2], v[tr.layout.cols(g).x[-2]] - 1e-5))
+    assert verify(small_edit)["velocity_continuity"].ok
+    assert verify(small_edit)["velocity_continuity"].worst == pytest.approx(20e-5 / T, rel=1e-3)
+
+
+def test_start_velocity_and_end_at_rest_broken(solved):
+    sol = solved("di_moving_start")
+    g = seg(sol, "r1", "to_look")
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), 1.1 * v[tr.layout.T(g)])))
+    c = rep["start_velocity"]
+    assert not c.ok and c.robots == ("r1",) and c.time == 0.0
+    assert c.worst == pytest.approx(math.hypot(2.0, 1.0) * (1 - 1 / 1.1), rel=1e-6)
+    sol2 = solved("di_two_targets")
+    g2 = seg(sol2, "r1", "look2")
+    rep = verify(corrupt(sol2, lambda v, tr: v.__setitem__(tr.layout.cols(g2).y[-2], v[tr.layout.cols(g2).y[-2]] - 0.01)))
+    c = rep["end_at_rest"]
+    assert not c.ok and c.where == "look2" and c.worst == pytest.approx(20 * 0.01 / sol2.durations[g2], rel=1e-6)
+    assert rep["velocity_continuity"].ok and rep["start_velocity"].ok
+
+
+def test_turn_rate_and_start_heading_broken(solved):
+    sol = solved("unicycle_zone")
+    g = seg(sol, "r1", "to_look")
+    base = verify(sol)
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), 0.5 * v[tr.layout.T(g)])))
+    c = rep["turn_rate"]
+    assert not c.ok and c.unit == "rad/s" and c.where == "to_look"
+    assert c.worst == pytest.approx(2 * (base["turn_rate"].worst + 0.3) - 0.3, rel=1e-6)  # omega ~ 1/T
+    assert not rep["speed"].ok and rep["start_heading"].ok  # halving T does not turn anything
+
+    def turn(v, tr):
+        c = tr.layout.cols(g)
+        v[c.y[1]] += 0.1  # z'(0) turns left
+
+    rep = verify(corrupt(sol, turn))
+    c = rep["start_heading"]
+    assert not c.ok and c.unit == "rad" and "from its velocity" in c.detail
+    # z'(0) = 20 (C_1 - C_0): the heading of C_1 - C_0
+    cx, cy = sol.transcription.layout.cols(g).x, sol.transcription.layout.cols(g).y
+    v = sol.v
+    d = np.array([v[cx[1]] - v[cx[0]], v[cy[1]] + 0.1 - v[cy[0]]])
+    assert c.worst == pytest.approx(abs(math.atan2(d[1], d[0]) - 0.3), rel=1e-6)
+
+
+def test_safety_radius_counts(solved):
+    """The same plan fails keep-out when the robot's safety radius grows by 0.5 m."""
+    sol = solved("di_two_targets")
+    ok = verify(sol)["keep_out"]
+    robot = sol.mission.robots[0]
+    bigger = sol.mission.model_copy(update={"robots": [robot.model_copy(update={"safety_radius": 1.5})]})
+    c = verify(dataclasses.replace(sol, mission=bigger))["keep_out"]
+    assert ok.ok and not c.ok
+    assert c.worst == pytest.approx(ok.worst + 0.5, abs=1e-9) and "safety radius 1.5 m" in c.detail
+    none = sol.mission.model_copy(update={"robots": [robot.model_copy(update={"safety_radius": 0.0})]})
+    assert verify(dataclasses.replace(sol, mission=none))["keep_out"].worst == pytest.approx(ok.worst - 1.0, abs=1e-9)
+
+
+def test_formation_timing_broken(solved):
+    sol = solved("formation_trio")
+    g = seg(sol, "r2", "to_go")
+    rep = verify(corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), v[tr.layout.T(g)] + 0.01)))
+    c = rep["formation_timing"]
+    assert not c.ok and c.unit == "s" and set(c.robots) == {"r1", "r2"}
+    assert c.worst == pytest.approx(0.01, abs=1e-9) and "wedge" in c.detail
+    tiny = corrupt(sol, lambda v, tr: v.__setitem__(tr.layout.T(g), v[tr.layout.T(g)] + 1e-8))
+    assert verify(tiny)["formation_timing"].ok
+
+
+def test_formation_distances_broken(solved):
+    sol = solved("formation_trio")
+    g1, g2, g3 = (seg(sol, r, "go") for r in ("r1", "r2", "r3"))
+
+    def together(v, tr):
+        a, b = tr.layout.cols(g1), tr.layout.cols(g2)
+        v[b.x], v[b.y] = v[a.x], v[a.y]  # r2 on top of r1 during the action
+
+    c = verify(corrupt(sol, together))["formation_distance"]
+    assert not c.ok and set(c.robots) == {"r1", "r2"} and "min_distance 1.5 m" in c.detail
+    assert c.worst == pytest.approx(1.5, abs=1e-6)
+
+    def apart(v, tr):
+        c3 = tr.layout.cols(g3)
+        v[c3.x[5:10]] += 10.0
+
+    c = verify(corrupt(sol, apart))["formation_distance"]
+    assert not c.ok and "r3" in c.robots and "max_distance 6 m" in c.detail and c.worst > 1.0
+
+
+def test_formation_phase_selects_segments():
+    """phase = "transit": the members may come close during the action, not on the way."""
+    sol = ntgdsl.solve(ntgdsl.loads_mission(small.formation_trio("transit")), backend="piqp")
+    assert sol.converged
+    assert verify(sol).ok, str(verify(sol))
+    g1, g2 = seg(sol, "r1", "go"), seg(sol, "r2", "go")
+
+    def together(v, tr):
+        a, b = tr.layout.cols(g1), tr.layout.cols(g2)
+        v[b.x[1:-1]], v[b.y[1:-1]] = v[a.x[1:-1]], v[a.y[1:-1]]  # r2 near r1 inside the action only
+
+    rep = verify(corrupt(sol, together))
+    assert rep["formation_distance"].ok and rep["formation_timing"].ok
+    assert not rep["separation"].ok  # the mission-wide separation still applies
+    gt = seg(sol, "r2", "to_go")
+
+    def transit_together(v, tr):
+        a, b = tr.layout.cols(seg(sol, "r1", "to_go")), tr.layout.cols(gt)
+        v[b.x[3:-3]], v[b.y[3:-3]] = v[a.x[3:-3]], v[a.y[3:-3]]
+
+    assert not verify(corrupt(sol, transit_together))["formation_distance"].ok
+
+
+def test_formation_offsets_broken(solved):
+    sol = solved("formation_offsets")
+    g = seg(sol, "r2", "to_look")
+    rep = verify(sol)
+    assert "formation_distance" not in rep and rep["formation_offsets"].worst < 1e-9
+
+    def nudge(d):
+        return lambda v, tr: v.__setitem__(tr.layout.cols(g).x[7], v[tr.layout.cols(g).x[7]] + d)
+
+    c = verify(corrupt(sol, nudge(0.01)))["formation_offsets"]
+    assert not c.ok and set(c.robots) == {"r1", "r2"} and "pair" in c.detail
+    assert 1e-3 < c.worst <= 0.01 + 1e-12  # one coefficient moves the curve by at most that much
+    assert verify(corrupt(sol, nudge(1e-7)))["formation_offsets"].ok
+
+
+# --------------------------------------------------------------------------- hand-made trajectories
+
+
+class _Fake:
+    """Just what verify reads of a Solution: the mission, spline_pieces() and robots()."""
+
+    def __init__(self, mission, pieces):
+        from ntgdsl.solution import RobotPlan, SegmentPlan
+
+        self.mission = mission
+        self._pieces, plans = [], []
+        for robot, segs in zip(mission.robots, pieces):
+            t, rows, plan = 0.0, [], []
+            for name, kind, activity, T, cx, cy in segs:
+                rows.append((name, t, T, np.asarray(cx, float), np.asarray(cy, float)))
+                plan.append(SegmentPlan(name, kind, activity, "", t, t + T))
+                t += T
+            self._pieces.append(rows)
+            plans.append(RobotPlan(robot.name, tuple(plan)))
+        self._plans = plans
+
+    def spline_pieces(self, ri):
+        return self._pieces[ri]
+
+    def robots(self):
+        return self._plans
+
+
+def _mission(dynamics: str, spline=(6, 4, 3), activities=("look1",)) -> "ntgdsl.Mission":
+    keys = {"double_integrator": "max_speed = 20.0\nmax_accel = 100.0",
+            "unicycle": "max_speed = 20.0\nmax_turn_rate = 0.5\nstart_heading = 0.0"}[dynamics]
+    acts = ", ".join(f'{{ name = "{a}", target = "t1" }}' for a in activities)
+    return ntgdsl.loads_mission(f"""
+[mission]
+name = "fake_{dynamics}"
+
+[spline]
+order = {spline[0]}
+intervals = {spline[1]}
+smoothness = {spline[2]}
+
+[[targets]]
+name = "t1"
+position = [4.0, 4.0]
+radius = 20.0
+
+[[robots]]
+name = "r1"
+dynamics = "{dynamics}"
+start = [0.0, 0.0]
+{keys}
+activities = [{acts}]
+""")
+
+
+def _rest_to_rest(a, b, knots, order):
+    """Coefficients of a straight move a -> b [m] at rest at both ends (C_1 = C_0, C_{p-2} = C_{p-1})."""
+    p = len(knots) - order
+    g = np.array([knots[i + 1: i + order].mean() for i in range(p)])
+    s = 3 * g**2 - 2 * g**3
+    s[1], s[-2] = 0.0, 1.0
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s
+
+
+def _still(p, pt):
+    return np.full(p, float(pt[0])), np.full(p, float(pt[1]))
+
+
+@pytest.mark.parametrize("dynamics", ["double_integrator", "unicycle"])
+def test_jump_inside_a_segment(dynamics):
+    """Smoothness 1 leaves z' free to jump at interior breakpoints: east at 6/T m/s, then north."""
+    m = _mission(dynamics, spline=(4, 2, 1))
+    T = 2.0
+    kink = ("to_look1", "transit", "look1", T, [0, 1, 2, 3, 3, 3, 3], [0, 0, 0, 0, 1, 2, 3])
+    rep = verify(_Fake(m, [[kink, ("look1", "action", "look1", 1.0, *_still(7, (3, 3)))]]))
+    if dynamics == "double_integrator":
+        c = rep["velocity_continuity"]
+        assert not c.ok and c.where == "to_look1 at tau = 0.5"
+        assert c.worst == pytest.approx(math.hypot(6, 6) / T, rel=1e-12)
+        # left of the kink |a| = 0 (a straight line at constant speed): the jump is not an acceleration here
+        assert rep["acceleration"].ok
+    else:
+        c = rep["heading_continuity"]
+        assert not c.ok and c.where == "to_look1 at tau = 0.5"
+        assert c.worst == pytest.approx(math.pi / 2, rel=1e-12)
+    assert rep["continuity"].ok and rep["start"].ok
+
+
+@pytest.mark.parametrize(("pause", "ok"), [(4.0, True), (1.0, False)])
+def test_unicycle_turns_in_place_at_max_turn_rate(pause, ok):
+    """East, stop, wait ``pause`` s, north: the 90 degree turn in place needs pi/2 / 0.5 = 3.14 s."""
+    m = _mission("unicycle", activities=("look1", "look2"))
+    sp = m.spline
+    knots = clamped_knots(sp.order, sp.intervals, sp.smoothness)
+    p = sp.coefficients
+    pieces = [("to_look1", "transit", "look1", 2.0, *_rest_to_rest((0, 0), (4, 0), knots, sp.order)),
+              ("look1", "action", "look1", pause, *_still(p, (4, 0))),
+              ("to_look2", "transit", "look2", 2.0, *_rest_to_rest((4, 0), (4, 4), knots, sp.order)),
+              ("look2", "action", "look2", 1.0, *_still(p, (4, 4)))]
+    rep = verify(_Fake(m, [pieces]))
+    c = rep["heading_at_rest"]
+    assert c.ok is ok and c.unit == "rad"
+    assert rep["heading_continuity"].ok  # no boundary where both sides move
+    assert rep["turn_rate"].ok and rep["start_heading"].ok
+    assert "from its derivative 2" in rep["start_heading"].detail  # sets off from rest
+    if not ok:
+        assert c.where == "to_look2" and "look1" not in c.where
+        assert c.worst == pytest.approx(math.pi / 2 - 0.5 * pause, abs=0.05)  # plus the moments near the stops
+
+
+def test_start_heading_from_rest():
+    """At rest at t = 0 the heading is the direction it sets off in (here east), not start_heading = 0 vacuously."""
+    m = _mission("unicycle")
+    sp = m.spline
+    knots = clamped_knots(sp.order, sp.intervals, sp.smoothness)
+    north = [("to_look1", "transit", "look1", 2.0, *_rest_to_rest((0, 0), (0, 4), knots, sp.order)),
+             ("look1", "action", "look1", 1.0, *_still(sp.coefficients, (0, 4)))]
+    rep = verify(_Fake(m, [north]))
+    c = rep["start_heading"]
+    assert not c.ok and c.worst == pytest.approx(math.pi / 2, rel=1e-9) and "derivative 2" in c.detail
+    assert not rep["heading_at_rest"].ok  # the same turn seen from t = 0

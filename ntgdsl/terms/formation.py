@@ -1,4 +1,16 @@
-"""Formation distances between member robots during a shared activity."""
+"""Formation distances between member robots during a shared activity.
+
+Members' formation segments start and end together (the temporal network enforces it), so
+on those segments the relative position r(tau) = p_i(tau) - p_j(tau) is itself a B-spline on
+the same knots, with control points R_k = C_i,k - C_j,k. Both bounds are imposed on those
+control points, so they hold at every tau by the convex-hull property:
+
+* max distance: every R_k inside a regular polygon inscribed in the circle of radius d_max
+  (linear rows, built in :mod:`ntgdsl.transcription`);
+* min distance: on each knot interval, the hull of that interval's control points lies in
+  the half-plane ``n . r >= d_min`` whose normal n is the direction of their mean (rows of
+  :class:`FormationDistanceTerm`); the disc of radius d_min lies outside it.
+"""
 
 from __future__ import annotations
 
@@ -22,11 +34,18 @@ def formation_segments(tr, formation) -> list[list[int]]:
     return out
 
 
-class FormationDistanceTerm(Term):
-    r"""``d_min + kappa T - |p_i - p_j| <= 0`` and ``|p_i - p_j| - d_max + kappa T <= 0`` at samples.
+def interval_supports(basis) -> list[np.ndarray]:
+    """Indices of the control points whose basis functions live on each knot interval."""
+    mids = (np.arange(basis.intervals) + 0.5) / basis.intervals
+    B = basis.collocation(mids).toarray()
+    return [np.flatnonzero(B[j]) for j in range(basis.intervals)]
 
-    Members' formation segments start and end together (temporal network), so equal tau is equal
-    time. ``kappa = (v_i + v_j) / (2 (M - 1))`` covers the time between samples.
+
+class FormationDistanceTerm(Term):
+    r"""``d_min - n_j . R_k <= 0`` for every knot interval j and control point k on it.
+
+    ``n_j = m_j / |m_j|`` with ``m_j`` the mean of interval j's relative control points, a
+    smooth function of the coefficients wherever ``m_j != 0``. Rows [m].
     """
 
     kind: ClassVar[str] = "formation"
@@ -34,60 +53,58 @@ class FormationDistanceTerm(Term):
     def __init__(self, tr, formation) -> None:
         super().__init__(tr)
         self.f = formation
-        M = tr.mission.solver.samples_per_segment
-        self.tau = np.linspace(0.0, 1.0, M)
-        self.B = tr.basis.collocation(self.tau, 0).toarray()
         segs = formation_segments(tr, formation)
-        idx = {r.name: i for i, r in enumerate(tr.mission.robots)}
-        dmin = formation.min_distance if formation.min_distance is not None else tr.mission.mission.separation
-        rows = []  # (g_i, g_j, q, sign, bound, kappa)
-        for a, b in combinations(range(len(formation.robots)), 2):
-            vi, vj = tr.speed[idx[formation.robots[a]]], tr.speed[idx[formation.robots[b]]]
-            kappa = (vi + vj) / (2 * (M - 1))
-            for gi, gj in zip(segs[a], segs[b]):
-                for q in range(M):
-                    if dmin > 0:
-                        rows.append((gi, gj, q, 1.0, dmin, kappa))
-                    if formation.max_distance is not None:
-                        rows.append((gi, gj, q, -1.0, formation.max_distance, kappa))
-        arr = np.array(rows, dtype=float).reshape(-1, 6)
-        self.gi, self.gj, self.q = arr[:, 0].astype(int), arr[:, 1].astype(int), arr[:, 2].astype(int)
-        self.sign, self.bound, self.kappa = arr[:, 3], arr[:, 4], arr[:, 5]
+        self.dmin = formation.min_distance if formation.min_distance is not None else tr.mission.mission.separation
+        sup = interval_supports(tr.basis)
+        rows = []  # (g_i, g_j, interval, k)
+        self.names = []
+        if self.dmin > 0:
+            for a, b in combinations(range(len(formation.robots)), 2):
+                for gi, gj in zip(segs[a], segs[b]):
+                    for j, ks in enumerate(sup):
+                        for k in ks:
+                            rows.append((gi, gj, j, k))
+        arr = np.array(rows, dtype=int).reshape(-1, 4)
+        self.gi, self.gj, self.j, self.k = arr.T
+        self.sup = sup
         self.ids = np.arange(len(arr))
 
     def _geom(self, v, ids):
         C = self.tr.layout.coefficients(v)
-        B = self.B[self.q[ids]]
-        pi = np.einsum("kp,kap->ka", B, C[self.gi[ids]])
-        pj = np.einsum("kp,kap->ka", B, C[self.gj[ids]])
-        d = pi - pj
-        dist = np.hypot(d[:, 0], d[:, 1])
-        T = v[self.tr.layout.T_slice][self.gi[ids]]
-        s = self.sign[ids]
-        val = s * (self.bound[ids] - dist) + self.kappa[ids] * T
-        nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
-        return B, val, nrm, s
+        R = C[self.gi[ids]] - C[self.gj[ids]]  # (K, 2, p)
+        Rk = R[np.arange(len(ids)), :, self.k[ids]]  # (K, 2)
+        K = np.array([len(self.sup[j]) for j in self.j[ids]])
+        m = np.stack([R[i][:, self.sup[self.j[idx]]].mean(axis=1) for i, idx in enumerate(ids)]) if len(ids) else np.zeros((0, 2))
+        mn = np.hypot(m[:, 0], m[:, 1])
+        n = np.where(mn[:, None] > 1e-12, m / np.maximum(mn, 1e-12)[:, None], np.array([1.0, 0.0]))
+        val = self.dmin - np.einsum("ka,ka->k", n, Rk)
+        return Rk, m, mn, n, K, val
 
     def values(self, v):
         if not len(self.ids):
             return self.ids, np.zeros(0)
-        return self.ids, self._geom(v, self.ids)[1]
+        return self.ids, self._geom(v, self.ids)[5]
 
     def linearize(self, v, ids):
-        B, val, nrm, s = self._geom(v, ids)
+        Rk, m, mn, n, K, val = self._geom(v, ids)
         L, p = self.tr.layout, self.tr.basis.n_coefficients
-        K = len(ids)
         rows, cols, vals = [], [], []
-        for g, sg in ((self.gi[ids], -1.0), (self.gj[ids], 1.0)):
-            base = g * 2 * p
-            cols.append(np.concatenate([base[:, None] + np.arange(2 * p)[None, :]], axis=1).ravel())
-            vals.append((sg * s[:, None] * np.concatenate([nrm[:, :1] * B, nrm[:, 1:] * B], axis=1)).ravel())
-            rows.append(np.repeat(np.arange(K), 2 * p))
-        rows.append(np.arange(K)); cols.append(L.T_slice.start + self.gi[ids]); vals.append(self.kappa[ids])
-        return Linearization(ids, val, np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+        # d(n.R_k)/dR_k = n ;  d(n.R_k)/dR_l (l on the interval) += (I - n n^T) R_k / (K |m|)
+        proj = Rk - np.einsum("ka,ka->k", n, Rk)[:, None] * n  # (I - n n^T) R_k
+        g_mean = proj / (K * np.maximum(mn, 1e-12))[:, None]
+        for r, idx in enumerate(ids):
+            gi, gj, k = self.gi[idx], self.gj[idx], self.k[idx]
+            for l in self.sup[self.j[idx]]:
+                grad = g_mean[r] + (n[r] if l == k else 0.0)  # d(n.R_k)/dR_l, (2,)
+                for ax in range(2):
+                    # value = dmin - n.R_k ; R_l = C_i,l - C_j,l
+                    rows += [r, r]
+                    cols += [gi * 2 * p + ax * p + l, gj * 2 * p + ax * p + l]
+                    vals += [-grad[ax], grad[ax]]
+        return Linearization(ids, val, np.array(rows, int), np.array(cols, int), np.array(vals))
 
     def describe(self, v, row_id, value):
         si, sj = self.tr.timeline.segments[self.gi[row_id]], self.tr.timeline.segments[self.gj[row_id]]
-        what = "closer than min_distance" if self.sign[row_id] > 0 else "farther than max_distance"
-        return (f"formation '{self.f.name}': {si.robot} and {sj.robot} {what} {self.bound[row_id]:g} m "
-                f"during {si.name} (tau = {self.tau[self.q[row_id]]:.2f}, by {value:.3g} m)")
+        j = self.j[row_id]
+        return (f"formation '{self.f.name}': {si.robot} and {sj.robot} may come closer than min_distance "
+                f"{self.dmin:g} m during {si.name} (knot interval {j}, by {value:.3g} m)")

@@ -105,9 +105,13 @@ class SeparationTerm(Term):
                 coef[info["parked"]] = 0.0
                 t_vals = s * coef * ndp[:, None]
                 t_cols = np.broadcast_to(L.T_slice.start + gids[None, :], (n, nl))
-                rows.append(np.repeat(sel, 2 * p + nl))
-                cols.append(np.concatenate([c_cols, t_cols], axis=1).ravel())
-                vals.append(np.concatenate([c_vals, t_vals], axis=1).ravel())
+                # only the k basis functions alive at tau carry entries; durations up to the segment
+                keep = np.concatenate([B0 != 0, B0 != 0, lidx <= loc[:, None]], axis=1)
+                keep[info["parked"], 2 * p:] = False
+                rr = np.broadcast_to(sel[:, None], keep.shape)
+                rows.append(rr[keep])
+                cols.append(np.concatenate([c_cols, t_cols], axis=1)[keep])
+                vals.append(np.concatenate([c_vals, t_vals], axis=1)[keep])
         if not rows:
             return Linearization(ids, value, np.zeros(0, int), np.zeros(0, int), np.zeros(0))
         return Linearization(ids, value, np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))

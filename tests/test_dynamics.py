@@ -1,0 +1,287 @@
+"""The double integrator and the unicycle: solve, verify independently, Jacobians of their terms, bad input.
+
+Solves use piqp on the small missions of :mod:`missions` (``OTHER_DYNAMICS``).
+Jacobians are checked against central finite differences at seeded random points around the
+initial guess. Known gaps of the library are ``xfail(strict=True)`` with the measured numbers in
+the reason, so a fix shows up as an XPASS failure.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+import missions as small
+import ntgdsl
+from ntgdsl.errors import MissionError
+from ntgdsl.initial_guess import initial_guess
+from ntgdsl.terms.acceleration import AccelerationTerm
+from ntgdsl.terms.boundary import HeadingContinuityTerm, VelocityContinuityTerm
+from ntgdsl.terms.turn_rate import TurnRateTerm
+from ntgdsl.verify import trajectories, verify
+
+SOLVE_SECONDS = 10.0
+DI_CHECKS = {"speed", "acceleration", "velocity_continuity", "start_velocity"}
+UNICYCLE_CHECKS = {"speed", "turn_rate", "heading_continuity", "heading_at_rest", "start_heading"}
+MISSIONS = small.OTHER_DYNAMICS
+
+
+@pytest.fixture(scope="module")
+def solved():
+    """Converged piqp solutions by mission name (solved once per module)."""
+    cache: dict[str, ntgdsl.Solution] = {}
+
+    def get(name: str) -> ntgdsl.Solution:
+        if name not in cache:
+            sol = ntgdsl.solve(ntgdsl.loads_mission(MISSIONS[name](), source=f"<{name}>"), backend="piqp")
+            assert sol.converged, (name, sol.result.message, sol.result.violations[:3])
+            assert sol.solve_time < SOLVE_SECONDS, (name, sol.solve_time)
+            cache[name] = sol
+        return cache[name]
+
+    return get
+
+
+# --------------------------------------------------------------------------- double integrator
+
+
+@pytest.mark.parametrize("name", ["di_two_targets", "di_moving_start"])
+def test_double_integrator_solves_and_verifies(solved, name):
+    sol = solved(name)
+    rep = verify(sol)
+    assert rep.ok, str(rep)
+    assert DI_CHECKS <= {c.name for c in rep.checks}
+    assert "input_bounds" not in rep  # no single integrator here
+
+
+def test_double_integrator_rides_its_bounds(solved):
+    """Time-optimal: the acceleration bound is reached (within 1 %) and the speed bound nearly so."""
+    rep = verify(solved("di_two_targets"))
+    assert -0.02 <= rep["acceleration"].worst <= 0.0  # [m/s^2], bound 2 m/s^2
+    assert -0.2 <= rep["speed"].worst <= 0.0  # [m/s], bound 4 m/s
+
+
+def test_safety_radius_inflates_the_zone(solved):
+    """r1 keeps zone radius (2 m) + safety radius (1 m) from the zone's centre, and the zone matters."""
+    sol = solved("di_two_targets")
+    rep = verify(sol)
+    assert rep["keep_out"].ok and "safety radius 1 m" in rep["keep_out"].detail
+    zone = sol.mission.zones[0]
+    traj = trajectories(sol)[0]
+    t = np.linspace(0.0, traj.end, 4001)
+    d = np.hypot(*(traj.position(t) - np.asarray(zone.center)).T)
+    assert d.min() >= zone.radius + 1.0 - 1e-5
+    assert d.min() <= zone.radius + 1.0 + 0.5  # the inflated zone is in the way
+
+
+def test_start_velocity_and_end_at_rest_false(solved):
+    sol = solved("di_moving_start")
+    rep = verify(sol)
+    assert rep["start_velocity"].ok and rep["end_at_rest"].ok
+    # only r2 has to stop; r1 (end_at_rest = false) keeps moving when it finishes
+    assert rep["end_at_rest"].robots == ("r2",)
+    r1, r2 = trajectories(sol)
+    np.testing.assert_allclose(r1.pieces[0].velocity(np.array([0.0]))[0], (2.0, 1.0), atol=1e-6)
+    np.testing.assert_allclose(r2.pieces[0].velocity(np.array([0.0]))[0], (0.0, 0.0), atol=1e-6)
+    assert np.hypot(*r1.pieces[-1].velocity(np.array([1.0]))[0]) > 0.5
+    assert np.hypot(*r2.pieces[-1].velocity(np.array([1.0]))[0]) < 1e-6
+
+
+# --------------------------------------------------------------------------- unicycle
+
+
+def _unicycle_turn_rate(sol, taus_of) -> tuple[float, float]:
+    """Largest |turn rate| - max_turn_rate [rad/s] of robot 0 over the rescaled times ``taus_of(piece)``."""
+    robot = sol.mission.robots[0]
+    worst, at = -math.inf, math.nan
+    for piece in trajectories(sol)[0].pieces:
+        tau = taus_of(piece)
+        d1, d2 = piece.derivatives(tau)
+        sq = d1[:, 0] ** 2 + d1[:, 1] ** 2
+        moving = np.sqrt(sq) / piece.duration > 1e-3 * robot.max_speed
+        w = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])[moving] / sq[moving] / piece.duration
+        if len(w) and w.max() - robot.max_turn_rate > worst:
+            worst, at = float(w.max() - robot.max_turn_rate), piece.start
+    return worst, at
+
+
+def test_unicycle_solves_and_verifies_except_turn_rate(solved):
+    """Every check but the turn rate passes; the turn rate holds at the library's own samples
+    (8 per knot interval, as documented) to 1e-6 relative."""
+    sol = solved("unicycle_zone")
+    rep = verify(sol)
+    assert UNICYCLE_CHECKS <= {c.name for c in rep.checks}
+    assert {c.name for c in rep.failed} <= {"turn_rate"}, str(rep)
+    assert rep["start_heading"].ok and "from its velocity" in rep["start_heading"].detail
+    m = sol.mission
+    n = max(m.solver.samples_per_segment, 8 * m.spline.intervals + 1)
+    at_samples, _ = _unicycle_turn_rate(sol, lambda p: np.linspace(0.0, 1.0, n))
+    assert at_samples <= 1e-6 * m.robots[0].max_turn_rate
+    # the bound binds: it is what shapes the detour around the zone
+    assert at_samples >= -1e-3
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "library imposes the turn rate at 8 samples per knot interval only (ntgdsl/terms/turn_rate.py): on "
+    "unicycle_zone (max_turn_rate 0.3 rad/s) the worst |turn rate| between samples is 0.3024 rad/s, "
+    "an excess of 2.4e-3 rad/s (0.8 %) vs the verifier's 1e-6 relative tolerance"))
+def test_unicycle_turn_rate_holds_between_samples(solved):
+    sol = solved("unicycle_zone")
+    c = verify(sol)["turn_rate"]
+    between, _ = _unicycle_turn_rate(sol, lambda p: np.linspace(0.0, 1.0, 64 * p.intervals + 1))
+    assert between == pytest.approx(c.worst, abs=1e-4)  # the verifier reports the true worst
+    assert c.ok, c.detail
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "library bug (ntgdsl/dynamics/unicycle.py robot_constraints, ntgdsl/terms/boundary.py "
+    "HeadingContinuityTerm, ntgdsl/terms/turn_rate.py): all rows vanish where z' = 0, so the unicycle "
+    "stops and pivots instantly. unicycle_heading (start_heading pi/2) starts at rest and sets off at "
+    "heading pi/4 (start_heading off by 0.785 rad), and at look1's start turns 0.785 rad in place where "
+    "max_turn_rate 0.5 rad/s allows 0.002 rad (heading_at_rest +0.783 rad)"))
+def test_unicycle_start_heading_and_no_pivot_at_rest(solved):
+    rep = verify(solved("unicycle_heading"))
+    assert rep["start_heading"].ok, rep["start_heading"].detail
+    assert rep["heading_at_rest"].ok, rep["heading_at_rest"].detail
+
+
+def test_unicycle_heading_continuous_where_moving(solved):
+    """What the library does guarantee on unicycle_heading: speed, turn rate and the heading
+    across boundaries where both sides move."""
+    rep = verify(solved("unicycle_heading"))
+    for name in ("speed", "turn_rate", "heading_continuity", "target_region", "continuity", "start"):
+        assert rep[name].ok, str(rep)
+
+
+# --------------------------------------------------------------------------- Jacobians
+
+H = 1e-6
+
+
+def _random_point(tr, seed: int, spread: float = 1.0) -> np.ndarray:
+    """The initial guess with coefficients moved by N(0, spread^2) [m] and durations scaled by U(0.7, 1.3)."""
+    rng = np.random.default_rng(seed)
+    v = initial_guess(tr).copy()
+    L = tr.layout
+    v[: L.T_slice.start] += rng.normal(0.0, spread, L.T_slice.start)
+    v[L.T_slice] *= rng.uniform(0.7, 1.3, L.n_segments)
+    assert np.all(v[L.T_slice] > 0)
+    return v
+
+
+_TR: dict[str, ntgdsl.Transcription] = {}
+
+
+def _tr(name: str) -> ntgdsl.Transcription:
+    if name not in _TR:
+        _TR[name] = ntgdsl.transcribe(ntgdsl.loads_mission(MISSIONS[name]()))
+    return _TR[name]
+
+
+JACOBIAN_CASES = [
+    (name, cls, seed)
+    for name, cls in [
+        ("di_two_targets", AccelerationTerm),
+        ("di_two_targets", VelocityContinuityTerm),
+        ("di_moving_start", AccelerationTerm),
+        ("di_moving_start", VelocityContinuityTerm),
+        ("unicycle_heading", TurnRateTerm),
+        ("unicycle_heading", HeadingContinuityTerm),
+        ("unicycle_zone", TurnRateTerm),
+    ]
+    for seed in (0, 1, 2)
+]
+
+
+@pytest.mark.parametrize(("name", "cls", "seed"), JACOBIAN_CASES,
+                         ids=[f"{n}-{c.__name__}-{s}" for n, c, s in JACOBIAN_CASES])
+def test_term_jacobian_matches_finite_differences(name, cls, seed):
+    tr = _tr(name)
+    terms = [t for t in tr.terms if type(t) is cls]
+    assert terms, f"{name} has no {cls.__name__}"
+    v = _random_point(tr, seed)
+    rng = np.random.default_rng(100 + seed)
+    for term in terms:
+        ids, c = term.values(v)
+        assert len(ids) == len(c) > 0 and np.all(np.isfinite(c))
+        # all rows, and a random subset in random order (row indexes into ids)
+        for sel in (ids, rng.permutation(ids)[: max(1, len(ids) // 3)]):
+            lin = term.linearize(v, sel)
+            np.testing.assert_array_equal(lin.ids, sel)
+            pos = {int(i): k for k, i in enumerate(ids)}
+            np.testing.assert_allclose(lin.value, c[[pos[int(i)] for i in sel]], rtol=1e-12, atol=1e-12)
+            J = np.zeros((len(sel), tr.layout.n))
+            np.add.at(J, (lin.row, lin.col), lin.val)
+            rows = np.array([pos[int(i)] for i in sel])
+            fd = np.empty_like(J)
+            for j in range(tr.layout.n):  # every column: entries in another segment's or robot's columns show up
+                e = np.zeros_like(v)
+                e[j] = H
+                fd[:, j] = (term.values(v + e)[1][rows] - term.values(v - e)[1][rows]) / (2 * H)
+            scale = np.maximum(1.0, np.abs(fd).max(axis=1, keepdims=True))
+            err = np.abs(J - fd) / scale
+            r, k = np.unravel_index(int(np.argmax(err)), err.shape)
+            assert err[r, k] <= 1e-6, (f"{cls.__name__} row {sel[r]} column {k}: analytic {J[r, k]}, "
+                                       f"finite differences {fd[r, k]}")
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def _problem(text: str, path: str, message: str) -> None:
+    with pytest.raises(MissionError, match=re.escape(f"<t>: {path}: {message}")):
+        ntgdsl.loads_mission(text, source="<t>")
+
+
+def test_unknown_dynamics_lists_the_available_ones():
+    text = small.di_two_targets().replace('dynamics = "double_integrator"', 'dynamics = "tank"')
+    _problem(text, "robots[0].dynamics", "unknown dynamics 'tank' (available: double_integrator, single_integrator, unicycle)")
+
+
+def test_double_integrator_needs_max_accel():
+    text = small.di_two_targets().replace("max_accel = 2.0\n", "")
+    _problem(text, "robots[0].max_accel", "required for dynamics 'double_integrator' [m/s^2]")
+
+
+def test_double_integrator_needs_max_speed():
+    text = small.di_two_targets().replace("max_speed = 4.0\n", "")
+    _problem(text, "robots[0].max_speed", "required for dynamics 'double_integrator' [m/s]")
+
+
+def test_unicycle_needs_max_turn_rate():
+    text = small.unicycle_heading().replace("max_turn_rate = 0.5\n", "")
+    _problem(text, "robots[0].max_turn_rate", "required for dynamics 'unicycle' [rad/s]")
+
+
+@pytest.mark.parametrize(("factory", "line", "key", "model", "keys"), [
+    (small.di_two_targets, "max_input = [1.0, 1.0]", "max_input", "double_integrator",
+     "max_speed, max_accel, start_velocity, end_at_rest"),
+    (small.di_two_targets, "start_heading = 0.5", "start_heading", "double_integrator",
+     "max_speed, max_accel, start_velocity, end_at_rest"),
+    (small.unicycle_heading, "max_accel = 1.0", "max_accel", "unicycle", "max_speed, max_turn_rate, start_heading"),
+    (small.unicycle_heading, "end_at_rest = true", "end_at_rest", "unicycle", "max_speed, max_turn_rate, start_heading"),
+    (small.one_robot_one_target, "max_speed = 3.0", "max_speed", "single_integrator", "max_input"),
+])
+def test_key_of_another_model_names_the_models_keys(factory, line, key, model, keys):
+    text = factory().replace('start = [0.0, 0.0]\n', f'start = [0.0, 0.0]\n{line}\n', 1)
+    _problem(text, f"robots[0].{key}", f"'{key}' is not a key of dynamics '{model}' (its keys: {keys})")
+
+
+@pytest.mark.parametrize("factory", [small.di_two_targets, small.unicycle_heading, small.one_robot_one_target])
+def test_negative_safety_radius(factory):
+    text = factory().replace('start = [0.0, 0.0]\n', 'start = [0.0, 0.0]\nsafety_radius = -0.5\n', 1)
+    text = text.replace("safety_radius = 1.0\n", "")
+    _problem(text, "robots[0].safety_radius", "must be >= 0 [m], got -0.5")
+
+
+@pytest.mark.parametrize(("old", "new", "path", "message"), [
+    ("max_accel = 2.0", "max_accel = 0.0", "robots[0].max_accel", "must be > 0 [m/s^2], got 0.0"),
+    ("max_speed = 4.0", "max_speed = -1.0", "robots[0].max_speed", "must be > 0 [m/s], got -1.0"),
+    ("start_velocity = [2.0, 1.0]", "start_velocity = [4.0, 3.0]", "robots[0].start_velocity",
+     "speed 5 m/s exceeds max_speed 4.0 m/s"),
+])
+def test_bad_double_integrator_values(old, new, path, message):
+    _problem(small.di_moving_start().replace(old, new, 1), path, message)
