@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Optional
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.markup import escape
@@ -93,6 +94,38 @@ def schema() -> None:
     from ntgdsl.mission import Mission
 
     out.print_json(json.dumps(Mission.model_json_schema(mode="validation")))
+
+
+@app.command("qp")
+def show_qp(file: Annotated[Path, typer.Argument(help="Mission TOML file.")]) -> None:
+    """Build the first SQP iteration's QP at the initial guess and describe it (no solver runs)."""
+    from collections import Counter
+
+    from ntgdsl.initial_guess import initial_guess
+    from ntgdsl.mission import load_mission
+    from ntgdsl.sqp import Sqp
+    from ntgdsl.temporal import check_temporal
+    from ntgdsl.transcription import transcribe
+
+    try:
+        mission = load_mission(file)
+        tr = transcribe(mission, check_temporal(mission))
+    except (MissionError, TemporalInconsistency) as e:
+        _report_error(e)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    qp, kinds = Sqp(tr).build_qp(initial_guess(tr))
+    table = Table(title=f"{file}: first QP — {qp.n} variables ({tr.layout.n} NLP + {qp.n - tr.layout.n} slacks), "
+                        f"{qp.m} rows, nnz(P) {qp.P.nnz}, nnz(A) {qp.A.nnz}", title_justify="left")
+    table.add_column("row kind")
+    table.add_column("rows", justify="right")
+    table.add_column("nnz", justify="right")
+    nnz = np.diff(qp.A.tocsr().indptr)
+    per = Counter()
+    for k, c in zip(kinds, nnz):
+        per[k] += int(c)
+    for k, n in Counter(kinds).most_common():
+        table.add_row(k, str(n), str(per[k]))
+    out.print(table)
 
 
 @app.command()

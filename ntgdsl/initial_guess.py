@@ -21,17 +21,38 @@ from ntgdsl.transcription import Transcription
 log = logging.getLogger(__name__)
 
 
-def _places(tr: Transcription) -> dict[int, np.ndarray]:
-    """Point [m] each action segment holds in the initial guess."""
+def _places(tr: Transcription) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Entry and exit point [m] of each action segment in the initial guess.
+
+    Robots that hover hold one point (entry = exit); models that must keep moving
+    (:attr:`FlatModel.moves_in_actions`) pass through the target along the line from the
+    previous place to the next one.
+    """
     m = tr.mission
     targets = {t.name: t for t in m.targets}
     n = max(len(m.robots), 1)
-    out = {}
+    centre = {}
     for s in tr.timeline.segments:
         if s.kind == "action":
             t = targets[s.target]
             ang = 2 * np.pi * s.robot_index / n + 0.3
-            out[s.gid] = np.asarray(t.position) + 0.5 * t.radius * np.array([np.cos(ang), np.sin(ang)])
+            centre[s.gid] = np.asarray(t.position) + 0.5 * t.radius * np.array([np.cos(ang), np.sin(ang)])
+    out = {}
+    for ri, robot in enumerate(m.robots):
+        acts = [g for g in tr.timeline.robot_segments[ri] if g in centre]
+        moving = MODELS[robot.dynamics].moves_in_actions
+        prev = np.asarray(robot.start, dtype=float)
+        for k, g in enumerate(acts):
+            c = centre[g]
+            if not moving:
+                out[g] = (c, c)
+                continue
+            nxt = centre[acts[k + 1]] if k + 1 < len(acts) else c + (c - prev)
+            d = nxt - prev
+            d = d / np.hypot(*d) if np.hypot(*d) > 1e-9 else np.array([1.0, 0.0])
+            h = 0.3 * targets[tr.timeline.segments[g].target].radius
+            out[g] = (c - h * d, c + h * d)
+            prev = c
     return out
 
 
@@ -67,9 +88,9 @@ def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
         here = np.asarray(robot.start, dtype=float)
         for g in tr.timeline.robot_segments[ri]:
             if tr.timeline.segments[g].kind == "transit":
-                nxt = places[g + 1]
-                out[g] = detour(here, nxt, zones)
-                here = nxt
+                entry, exit_ = places[g + 1]
+                out[g] = detour(here, entry, zones)
+                here = exit_
     return out
 
 
@@ -114,8 +135,10 @@ def initial_guess(tr: Transcription) -> np.ndarray:
     for ri, robot in enumerate(tr.mission.robots):
         for g in tr.timeline.robot_segments[ri]:
             c = L.cols(g)
-            if g in places:  # action: hold the point
-                v[c.x], v[c.y] = places[g][0], places[g][1]
+            if g in places:  # action: hold the point, or pass from entry to exit
+                (ax, ay), (bx, by) = places[g]
+                v[c.x] = ax + (bx - ax) * gr
+                v[c.y] = ay + (by - ay) * gr
                 continue
             # transit: control points on the polyline, at Greville abscissae of its arc length
             P = np.array(paths[g])

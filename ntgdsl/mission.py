@@ -167,6 +167,7 @@ class Robot(_Model):
     end_at_rest: bool | None = Field(None, description="double_integrator: stop at the end (default true).")
     start_heading: float | None = Field(None, description="unicycle: heading at t = 0 [rad] from +x; default 0.")
     max_turn_rate: float | None = Field(None, description="unicycle: bound on the turn rate |d heading/dt| [rad/s].")
+    min_speed: float | None = Field(None, description="unicycle: least speed [m/s] (keeps the heading defined); default 0.2 max_speed.")
     safety_radius: float = Field(0.0, description="The robot's own safety radius r_S [m]: keep-out zones are inflated by it.")
     activities: list[Activity] = Field(default_factory=list, description="Ordered activities.")
 
@@ -507,6 +508,13 @@ def _semantic_problems(m: Mission) -> list[Problem]:
                 add(f"{ap}.latest_end", f"must be > 0 [s], got {a.latest_end}")
             if a.earliest_start is not None and a.latest_end is not None and a.latest_end < a.earliest_start:
                 add(f"{ap}.latest_end", f"latest_end {a.latest_end} is before earliest_start {a.earliest_start}")
+
+    for dyn in sorted({r.dynamics for r in m.robots if r.dynamics in MODELS}):
+        need_k, need_m = MODELS[dyn].spline_requirements()
+        if sp.order < need_k:
+            add("spline.order", f"dynamics '{dyn}' needs order >= {need_k}, got {sp.order}")
+        if sp.smoothness < need_m:
+            add("spline.smoothness", f"dynamics '{dyn}' needs smoothness >= {need_m} (continuous velocity), got {sp.smoothness}")
 
     robots: dict[str, Robot] = {}
     for r in m.robots:  # the first of duplicate names is the real one ("already robots[i]")

@@ -123,7 +123,7 @@ class Sqp:
     eta_good = 0.75
     eps_prox = 1e-6
 
-    def __init__(self, tr: Transcription, backend: QPBackend) -> None:
+    def __init__(self, tr: Transcription, backend: QPBackend | None = None) -> None:
         self.tr = tr
         self.backend = backend
         s = tr.mission.solver
@@ -218,6 +218,19 @@ class Sqp:
         lb = np.concatenate([-box, np.zeros(ns)])
         ub = np.concatenate([box, np.full(ns, np.inf)])
         return QP(P, q, A, l, u, lb, ub), J0, g
+
+    def build_qp(self, v: np.ndarray, penalty: float | None = None, trust_radius: float | None = None) -> tuple[QP, list[str]]:
+        """The QP of one iteration at v, and the kind of each of its rows (no solver involved)."""
+        mu = self.settings.penalty if penalty is None else penalty
+        radius = self.settings.trust_radius if trust_radius is None else trust_radius
+        vals = self.violation_terms(v)
+        self.screen = self.screen_base + min(0.5 * radius, 30.0)
+        rows = self._rows(v, vals)
+        qp, _, _ = self._qp(v, mu, radius, rows)
+        kinds = [self.tr.labels[i].kind for i in self.kept_linear]
+        for term, ids in rows.parts:
+            kinds += [term.kind] * len(ids)
+        return qp, kinds
 
     # --------------------------------------------------------------- projection
     def project(self, v0: np.ndarray) -> np.ndarray:

@@ -21,12 +21,16 @@ value and where it occurs:
     between consecutive segments and at the interior breakpoints of each segment),
     ``start_velocity`` v(0) = start_velocity (default 0) and ``end_at_rest`` v = 0 at the
     end of the last segment unless ``end_at_rest = false``;
-  - ``unicycle``: ``speed`` |v| <= max_speed, ``turn_rate``
+  - ``unicycle``: ``speed`` |v| <= max_speed, ``min_speed`` |v| >= min_speed (default
+    :data:`MIN_SPEED_FRACTION` max_speed), ``turn_rate``
     |x' y'' - y' x''| / |z'|^2 <= max_turn_rate wherever the speed exceeds
     :data:`MOVING_FRACTION` max_speed, ``heading_continuity`` (the angle between the
     velocities either side of every segment boundary and interior breakpoint, where both
-    speeds exceed :data:`MOVING_SPEED`) and ``start_heading`` (the direction the robot sets
-    off in at t = 0, start_heading by default 0);
+    speeds exceed :data:`MOVING_SPEED`), ``heading_at_rest`` (across a stop the heading turns
+    no faster than max_turn_rate: the flat output does not carry the heading at rest, so an
+    instant pivot would otherwise go unseen) and ``start_heading`` (the direction the robot sets
+    off in at t = 0, from rest the direction of its first non-vanishing derivative;
+    start_heading by default 0);
 
   these are evaluated on the absolute-time grid plus :data:`DENSE_PER_INTERVAL` points
   per knot interval of each segment, because the library imposes the turn rate only at
@@ -88,6 +92,9 @@ MOVING_SPEED = 1e-3
 """Speed [m/s] above which a heading is defined, for heading continuity."""
 MOVING_FRACTION = 1e-3
 """Fraction of max_speed above which the turn rate is checked [-] (below it the heading is ill-defined)."""
+MIN_SPEED_FRACTION = 0.2
+"""A unicycle's ``min_speed`` when the mission does not set it, as a fraction of its max_speed [-]
+(the schema's documented default)."""
 DENSE_PER_INTERVAL = 64
 """Points per knot interval of every segment added to the time grid for the dynamics checks."""
 
@@ -575,7 +582,16 @@ def _unicycle(robot: Robot, traj: Trajectory, grid: np.ndarray) -> list[Excess]:
             e = _angle(before, after)
             head.offer(e, where, t, f"heading jumps by {e:.3g} rad from {_heading(before):.6g} to "
                        f"{_heading(after):.6g} rad (speeds {sb:.3g}, {sa:.3g} m/s)")
-    out = [_speed(robot, traj, grid), turn.ex, head.ex, _heading_at_rest(robot, traj, grid)]
+    vmin = getattr(robot, "min_speed", None)
+    vmin = float(vmin) if vmin is not None else MIN_SPEED_FRACTION * vmax
+    slow = _Best("min_speed", "m/s", SPEED_RTOL * max(vmax, 1.0))
+    for piece in traj.pieces:
+        t = _dense_times(grid, piece)
+        speed = np.hypot(*piece.velocity(piece.tau(t)).T)
+        k = int(np.argmin(speed))
+        slow.offer(float(vmin - speed[k]), piece.name, float(t[k]),
+                   f"|v| = {speed[k]:.6g} m/s vs min_speed = {vmin:g} m/s")
+    out = [_speed(robot, traj, grid), slow.ex, turn.ex, head.ex, _heading_at_rest(robot, traj, grid)]
     th0 = float(robot.start_heading or 0.0)
     direction, how = _start_direction(traj.pieces[0])
     if direction is not None:
@@ -592,12 +608,15 @@ def _heading_at_rest(robot: Robot, traj: Trajectory, grid: np.ndarray) -> Excess
     """A unicycle turns in place no faster than max_turn_rate.
 
     Where the robot is (nearly) at rest its heading is not given by the flat output. Whatever it
-    does there, between the last sample where it moves (speed > :data:`MOVING_SPEED`) before a stop
-    and the first one after, the heading can change by at most max_turn_rate times the time between
-    them (either way round); the same from t = 0 (heading start_heading) to the first moving sample.
-    Every segment boundary contributes its two one-sided velocities (end of one, start of the next).
+    does there, between the last sample where it moves before a stop and the first one after, the
+    heading can change by at most max_turn_rate times the time between them (either way round); the
+    same from t = 0 (heading start_heading) to the first moving sample. "Moving" is the turn-rate
+    check's speed > :data:`MOVING_FRACTION` max_speed, so the two checks cover every stretch of time
+    between them. Every segment boundary contributes its two one-sided velocities (end of one, start
+    of the next).
     """
     wmax = float(robot.max_turn_rate)  # type: ignore[arg-type]
+    slow = MOVING_FRACTION * float(robot.max_speed)  # type: ignore[arg-type]
     th0 = float(robot.start_heading or 0.0)
     best = _Best("heading_at_rest", "rad", HEADING_TOL)
     times, vels, names = [], [], []
@@ -608,7 +627,7 @@ def _heading_at_rest(robot: Robot, traj: Trajectory, grid: np.ndarray) -> Excess
         names += [piece.name] * len(t)
     t = np.concatenate(times)
     vel = np.concatenate(vels)
-    moving = np.hypot(*vel.T) > MOVING_SPEED
+    moving = np.hypot(*vel.T) > slow
     prev_t, prev_v, prev_what = 0.0, np.array([math.cos(th0), math.sin(th0)]), "start_heading at t = 0"
     resting = not moving[0]
     for i in range(len(t)):

@@ -126,8 +126,8 @@ def test_unicycle_solves_and_verifies_except_turn_rate(solved):
 
 @pytest.mark.xfail(strict=True, reason=(
     "library imposes the turn rate at 8 samples per knot interval only (ntgdsl/terms/turn_rate.py): on "
-    "unicycle_zone (max_turn_rate 0.3 rad/s) the worst |turn rate| between samples is 0.3024 rad/s, "
-    "an excess of 2.4e-3 rad/s (0.8 %) vs the verifier's 1e-6 relative tolerance"))
+    "unicycle_zone (max_turn_rate 0.3 rad/s) the worst |turn rate| between samples is 0.30235 rad/s "
+    "(at tau = 0.6406 of to_look, midway between two samples), an excess of 2.35e-3 rad/s (0.8 %) vs the verifier's 1e-6 relative tolerance"))
 def test_unicycle_turn_rate_holds_between_samples(solved):
     sol = solved("unicycle_zone")
     c = verify(sol)["turn_rate"]
@@ -154,6 +154,35 @@ def test_unicycle_heading_continuous_where_moving(solved):
     rep = verify(solved("unicycle_heading"))
     for name in ("speed", "turn_rate", "heading_continuity", "target_region", "continuity", "start"):
         assert rep[name].ok, str(rep)
+
+
+def _with_spline(text: str, order: int, intervals: int, smoothness: int) -> str:
+    return (text.replace("order = 6", f"order = {order}").replace("intervals = 4", f"intervals = {intervals}")
+            .replace("smoothness = 3", f"smoothness = {smoothness}"))
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "library bug: smoothness = 1 is accepted for double_integrator and unicycle (ntgdsl/mission.py "
+    "_semantic_problems, ntgdsl/dynamics/*._validate), but it leaves z' discontinuous at interior "
+    "breakpoints: with order 4, smoothness 1 the double integrator's velocity jumps by 3.4 m/s inside a "
+    "segment, the unicycle's heading by 0.59 rad. Expected: a MissionError (smoothness >= 2, order >= 3) or rows"))
+@pytest.mark.parametrize("name", ["di_two_targets", "unicycle_heading"])
+def test_smoothness_1_keeps_velocity_continuous(name):
+    m = ntgdsl.loads_mission(_with_spline(MISSIONS[name](), 4, 4, 1))
+    sol = ntgdsl.solve(m, backend="piqp")
+    rep = verify(sol)
+    check = "velocity_continuity" if name.startswith("di_") else "heading_continuity"
+    assert rep[check].ok, rep[check].detail
+
+
+@pytest.mark.xfail(strict=True, raises=(IndexError, pytest.fail.Exception), reason=(
+    "library bug: order 2 is accepted for double_integrator, then transcribe() raises IndexError in "
+    "ntgdsl/terms/acceleration.py:28 (derivative_control_map(2) of a degree-1 basis, ntgdsl/bspline.py:64); "
+    "expected a MissionError at load"))
+def test_double_integrator_order_2_is_a_mission_error():
+    text = _with_spline(small.di_two_targets(), 2, 4, 1)
+    with pytest.raises(MissionError):
+        ntgdsl.transcribe(ntgdsl.loads_mission(text))
 
 
 # --------------------------------------------------------------------------- Jacobians

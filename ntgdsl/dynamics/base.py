@@ -72,7 +72,8 @@ class SegmentColumns:
     """Column of the duration [s]."""
 
 
-MODEL_KEYS = ("max_input", "max_speed", "max_accel", "start_velocity", "end_at_rest", "start_heading", "max_turn_rate")
+MODEL_KEYS = ("max_input", "max_speed", "max_accel", "start_velocity", "end_at_rest", "start_heading", "max_turn_rate",
+              "min_speed")
 """Robot keys that belong to one model or another."""
 
 
@@ -112,6 +113,8 @@ class FlatModel(ABC):
     """The model-specific robot keys it understands (others of :data:`MODEL_KEYS` are errors)."""
     continuous_derivatives: ClassVar[int] = 0
     """Derivatives of position that must be continuous in physical time across segments (0: position only)."""
+    moves_in_actions: ClassVar[bool] = False
+    """Whether the robot cannot hover (the initial guess then passes through targets instead of holding)."""
 
     @classmethod
     def validate(cls, robot: Robot) -> list[tuple[str, str]]:
@@ -123,6 +126,13 @@ class FlatModel(ABC):
         if robot.safety_radius < 0:
             out.append(("safety_radius", f"must be >= 0 [m], got {robot.safety_radius}"))
         return out + cls._validate(robot)
+
+    @classmethod
+    def spline_requirements(cls) -> tuple[int, int]:
+        """Least spline (order, smoothness) the model needs: z^(d) must exist and be continuous
+        inside a segment for every derivative d the model constrains or keeps continuous."""
+        d = max(cls.continuous_derivatives, 0)
+        return (d + 2 if d else 2, d + 1)
 
     @classmethod
     @abstractmethod

@@ -37,6 +37,11 @@ class DoubleIntegrator(FlatModel):
         return out
 
     @classmethod
+    def spline_requirements(cls) -> tuple[int, int]:
+        """Acceleration needs z'' (order >= 3) and velocity continuous inside a segment (smoothness >= 2)."""
+        return (3, 2)
+
+    @classmethod
     def speed_bound(cls, robot: Robot) -> float:
         assert robot.max_speed is not None
         return float(robot.max_speed)

@@ -22,17 +22,35 @@ class Unicycle(FlatModel):
     |v| <= ``max_speed`` is linear on the control points of z'; |omega| <= ``max_turn_rate`` is
     imposed as :math:`|x' y'' - y' x''| \le \omega_{max} T |z'|^2` at samples (nonlinear,
     :class:`ntgdsl.terms.turn_rate.TurnRateTerm`). The heading starts at ``start_heading``
-    (z'(0) along it) and is continuous across segments (z' directions agree).
+    (z'(0) along it) and is continuous across segments (z' directions agree). The speed stays above
+    ``min_speed`` (default 0.2 ``max_speed``) at the same samples, so the heading is always defined
+    and the robot cannot stop and pivot: during an action it circles inside the target.
     """
 
     name: ClassVar[str] = "unicycle"
-    keys: ClassVar[tuple[str, ...]] = ("max_speed", "max_turn_rate", "start_heading")
+    keys: ClassVar[tuple[str, ...]] = ("max_speed", "max_turn_rate", "start_heading", "min_speed")
     continuous_derivatives: ClassVar[int] = 1
+    moves_in_actions: ClassVar[bool] = True
 
     @classmethod
     def _validate(cls, robot: Robot) -> list[tuple[str, str]]:
         out = cls._positive(robot, "max_speed", "m/s") + cls._positive(robot, "max_turn_rate", "rad/s")
+        if robot.min_speed is not None and robot.max_speed is not None:
+            if robot.min_speed <= 0:
+                out.append(("min_speed", f"must be > 0 [m/s] (a unicycle at rest has no heading), got {robot.min_speed}"))
+            elif robot.min_speed >= robot.max_speed:
+                out.append(("min_speed", f"must be less than max_speed ({robot.max_speed} m/s), got {robot.min_speed}"))
         return out
+
+    @classmethod
+    def min_speed(cls, robot: Robot) -> float:
+        """Least speed [m/s]: ``min_speed``, default 0.2 ``max_speed``."""
+        return float(robot.min_speed if robot.min_speed is not None else 0.2 * cls.speed_bound(robot))
+
+    @classmethod
+    def spline_requirements(cls) -> tuple[int, int]:
+        """Turn rate needs z'' (order >= 3) and the heading continuous inside a segment (smoothness >= 2)."""
+        return (3, 2)
 
     @classmethod
     def speed_bound(cls, robot: Robot) -> float:
@@ -69,9 +87,9 @@ class Unicycle(FlatModel):
     @classmethod
     def terms(cls, tr, robot_index: int) -> list:
         from ntgdsl.terms.boundary import HeadingContinuityTerm
-        from ntgdsl.terms.turn_rate import TurnRateTerm
+        from ntgdsl.terms.turn_rate import MinSpeedTerm, TurnRateTerm
 
-        out = [TurnRateTerm(tr, robot_index)]
+        out = [TurnRateTerm(tr, robot_index), MinSpeedTerm(tr, robot_index)]
         if len(tr.timeline.robot_segments[robot_index]) > 1:
             out.append(HeadingContinuityTerm(tr, robot_index))
         return out

@@ -63,3 +63,48 @@ class TurnRateTerm(Term):
     def describe(self, v, row_id, value):
         seg = self.tr.timeline.segments[self.g[row_id]]
         return f"turn rate: {seg.robot} turns faster than max_turn_rate during {seg.name} (tau = {self.tau[self.q[row_id]]:.2f})"
+
+
+class MinSpeedTerm(TurnRateTerm):
+    r"""``v_min T - |z'(tau)| <= 0`` at the turn-rate samples (keeps a unicycle moving).
+
+    The linearization is the half-plane ``v_min T - n . z' <= 0`` with n the current direction
+    of z': it implies the true row (convex inner approximation). Units [m] per tau.
+    """
+
+    kind: ClassVar[str] = "min_speed"
+
+    def __init__(self, tr, robot_index: int) -> None:
+        super().__init__(tr, robot_index)
+        from ntgdsl.dynamics.unicycle import Unicycle
+
+        robot = tr.mission.robots[robot_index]
+        self.vmin = Unicycle.min_speed(robot)
+        heading = robot.start_heading or 0.0
+        self.fallback = np.array([np.cos(heading), np.sin(heading)])
+        keep = self.s > 0  # one row per sample
+        self.g, self.q, self.s = self.g[keep], self.q[keep], self.s[keep]
+        self.ids = np.arange(len(self.g))
+
+    def _speed(self, v, ids):
+        g, B1, B2, x1, y1, x2, y2, T = self._parts(v, ids)
+        sp = np.hypot(x1, y1)
+        n = np.where(sp[:, None] > 1e-9, np.stack([x1, y1], axis=1) / np.maximum(sp, 1e-9)[:, None], self.fallback)
+        return g, B1, T, sp, n
+
+    def values(self, v):
+        g, B1, T, sp, n = self._speed(v, self.ids)
+        return self.ids, self.vmin * T - sp
+
+    def linearize(self, v, ids):
+        g, B1, T, sp, n = self._speed(v, ids)
+        L, p = self.tr.layout, self.tr.basis.n_coefficients
+        K = len(ids)
+        base = g * 2 * p
+        cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
+        vals = np.concatenate([-n[:, :1] * B1, -n[:, 1:] * B1, np.full((K, 1), self.vmin)], axis=1)
+        return Linearization(ids, self.vmin * T - sp, np.repeat(np.arange(K), 2 * p + 1), cols.ravel(), vals.ravel())
+
+    def describe(self, v, row_id, value):
+        seg = self.tr.timeline.segments[self.g[row_id]]
+        return f"min speed: {seg.robot} slower than min_speed {self.vmin:g} m/s during {seg.name} (tau = {self.tau[self.q[row_id]]:.2f})"
