@@ -367,7 +367,10 @@ def _problem_from_pydantic(err: Any) -> Problem:
     if kind == "missing":
         return Problem(path, "required key is missing")
     if kind == "literal_error":
-        return Problem(path, f"unknown relation {value!r} (valid: {', '.join(ALLEN_RELATIONS)})")
+        if loc and loc[-1] == "relation":
+            return Problem(path, f"unknown relation {value!r} (valid: {', '.join(ALLEN_RELATIONS)})")
+        expected = str(err.get("ctx", {}).get("expected", "?")).replace("'", "").replace(" or ", ", ")
+        return Problem(path, f"unknown {loc[-1] if loc else 'value'} {value!r} (valid: {expected})")
     if kind == "finite_number":
         return Problem(path, f"must be a finite number, got {value!r}")
     if kind == "value_error":
@@ -571,4 +574,14 @@ def _semantic_problems(m: Mission) -> list[Problem]:
                 add(f"{base}.offsets[0]", f"the first robot is the reference: expected [0, 0], got {list(f.offsets[0])}")
             if f.max_distance is not None or f.min_distance is not None:
                 add(f"{base}.offsets", "give either offsets or min/max_distance, not both")
+            elif len(f.offsets) == len(f.robots) and f.phase in ("transit", "both") and all(rn in robots for rn in f.robots):
+                # holding from t = 0 (the formation's activity is every member's first): starts must match
+                members = [robots[rn] for rn in f.robots]
+                if all(r.activities and r.activities[0].name == f.activity for r in members):
+                    s0 = members[0].start
+                    for j, r in enumerate(members[1:], start=1):
+                        want = (s0[0] + f.offsets[j][0] - f.offsets[0][0], s0[1] + f.offsets[j][1] - f.offsets[0][1])
+                        if math.dist(want, r.start) > 1e-9:
+                            add(f"{base}.offsets[{j}]", f"the formation holds from t = 0 (phase '{f.phase}' of the first "
+                                f"activity), so '{r.name}' must start at {list(want)}, not {list(r.start)}")
     return P

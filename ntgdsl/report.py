@@ -833,8 +833,11 @@ def plot_convergence(summary: Summary, mission: str, path: Path, feasibility_tol
     ax_v.set_yscale("log")
     ax_m.set_title("merit  J + μ·Σ max(0, c)  (after each iteration)")
     ax_v.set_title(f"max constraint violation [m]  (values < {floor:g} drawn at {floor:g})")
+    from matplotlib.ticker import MaxNLocator
+
     for ax in (ax_m, ax_v):
         ax.set_xlabel("SQP iteration")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.grid(True, which="major", alpha=0.35)
         ax.grid(True, which="minor", alpha=0.12)
     if drawn:
@@ -846,6 +849,19 @@ def plot_convergence(summary: Summary, mission: str, path: Path, feasibility_tol
     fig.suptitle(f"{mission}: convergence per backend (× = rejected step)", fontsize=12)
     _save(fig, path)
     return path
+
+
+def _wrap(label: str, width: int) -> str:
+    """Break a long mission label at underscores, spaces or hyphens into lines of about ``width`` characters."""
+    parts = re.split(r"(?<=[_\- ])", label)
+    lines, cur = [], ""
+    for p in parts:
+        if cur and len(cur) + len(p) > width:
+            lines.append(cur)
+            cur = ""
+        cur += p
+    lines.append(cur)
+    return "\n".join(lines)
 
 
 def plot_runtime(summary: Summary, path: Path) -> Path:
@@ -865,6 +881,7 @@ def plot_runtime(summary: Summary, path: Path) -> Path:
     width = 0.8 / max(len(backends), 1)
     walls = [c.wall_median for c in summary.cells if math.isfinite(c.wall_median) and c.wall_median > 0]
     bottom = 10 ** math.floor(math.log10(min(walls))) if walls else 1e-3
+    crowded = len(missions) * len(backends) > 8  # value labels upright would overlap
     for j, b in enumerate(backends):
         for i, m in enumerate(missions):
             try:
@@ -881,14 +898,22 @@ def plot_runtime(summary: Summary, path: Path) -> Path:
                    alpha=1.0 if c.success else 0.55)
             ax.errorbar(x, c.wall_median, yerr=[[c.wall_median - c.wall_min], [c.wall_max - c.wall_median]],
                         fmt="none", ecolor="0.15", capsize=3, lw=1)
-            txt = f"{c.wall_median:.3g} s" if c.success else f"{c.wall_median:.3g} s\n{c.status.split(':')[0]}"
-            ax.text(x, c.wall_max * 1.08, txt, ha="center", va="bottom", fontsize=7,
-                    color="0.1" if c.success else "firebrick")
+            status = c.status.split(":")[0]
+            if crowded:
+                ax.text(x, c.wall_max * 1.1, f"{c.wall_median:.3g} s", ha="center", va="bottom", fontsize=7,
+                        rotation=90, color="0.1" if c.success else "firebrick")
+                if not c.success:  # the status inside the bar, half-way up on the log axis
+                    ax.text(x, math.sqrt(bottom * c.wall_median), status, ha="center", va="center", fontsize=7,
+                            rotation=90, color="firebrick", fontweight="bold")
+            else:
+                txt = f"{c.wall_median:.3g} s" if c.success else f"{c.wall_median:.3g} s\n{status}"
+                ax.text(x, c.wall_max * 1.08, txt, ha="center", va="bottom", fontsize=7,
+                        color="0.1" if c.success else "firebrick")
     if summary.time_limit:
         ax.axhline(summary.time_limit, color="firebrick", ls="--", lw=1, label=f"time limit {summary.time_limit:g} s")
     ax.set_yscale("log")
     ax.set_ylim(bottom=bottom)
-    ax.set_xticks(range(len(missions)), missions)
+    ax.set_xticks(range(len(missions)), [_wrap(m, max(12, int(90 / max(len(missions), 1)))) for m in missions])
     ax.set_ylabel("wall time per solve [s] (median, min–max)")
     ax.set_title("runtime per mission and backend (hatched: not every repeat succeeded)")
     ax.grid(True, axis="y", which="both", alpha=0.25)
@@ -897,7 +922,7 @@ def plot_runtime(summary: Summary, path: Path) -> Path:
         handles.append(ax.get_legend_handles_labels()[0][0])
     ax.legend(handles=handles, fontsize=8, ncols=min(len(handles), 5), loc="upper left")
     top = max([c.wall_max for c in summary.cells if math.isfinite(c.wall_max)] + [summary.time_limit or 0, bottom * 10])
-    ax.set_ylim(top=top * 4)
+    ax.set_ylim(top=top * (12 if crowded else 4))
 
     ax2 = fig.add_subplot(gs[1])
     parts = [("build/update QPs", "build", "#4c72b0"), ("QP solver", "qp", "#dd8452"),
@@ -1026,8 +1051,8 @@ def markdown(summary: Summary, meta: dict[str, Any], figures: dict[str, str]) ->
           "QP plus the backend's setup or update; *QP*: inside the solver; *rest SQP*: merit evaluations and step "
           "acceptance; *before SQP*: backend creation, temporal check, transcription and initial guess. *gap to "
           "best*: (cost − best) / |best|, best = the lowest cost of a successful run of any backend on the mission. "
-          "*max violation*: the checker's largest excess over a bound, in metres, metres per second or seconds "
-          "(0 when every check passes).", ""]
+          "*max violation*: the checker's largest excess over a bound, in that check's unit (m, m/s, m/s², s; "
+          "see the failures below), 0 when every check passes.", ""]
     if "runtime" in figures:
         L += ["## Runtime", "", f"![runtime per mission and backend]({figures['runtime']})", ""]
     failed = [c for c in summary.cells if not c.success]

@@ -40,6 +40,10 @@ from ntgdsl.transcription import Transcription
 log = logging.getLogger(__name__)
 
 
+class _LinearInfeasible(Exception):
+    """The linear rows alone admit no point."""
+
+
 class Status(Enum):
     """How an SQP solve ended (values are the JSON spellings)."""
 
@@ -247,6 +251,10 @@ class Sqp:
         qp = QP(sp.identity(n, format="csc"), np.zeros(n), tr.A.tocsc(), tr.lower - Av, tr.upper - Av,
                 np.full(n, -np.inf), np.full(n, np.inf))
         res = b.solve(qp)
+        if res.status is QPStatus.INFEASIBLE:
+            raise _LinearInfeasible(
+                "the linear constraints cannot all hold together (start positions and velocities, continuity, "
+                "input/speed bounds, target regions, formation offsets and distances, timing)")
         if res.x is None:
             raise BackendError(f"projection of the initial guess onto the linear constraints failed: {res.status.value}")
         log.info("initial guess projected onto the linear constraints (moved %.3g)", np.abs(res.x).max())
@@ -262,6 +270,8 @@ class Sqp:
         mu, radius = s.penalty, s.trust_radius
         try:
             v = self.project(v0)
+        except _LinearInfeasible as e:
+            return self._finish(Status.INFEASIBLE, v0, mu, history, t_start, str(e))
         except BackendError as e:
             return self._finish(Status.BACKEND_ERROR, v0, mu, history, t_start, str(e))
         phi, J, V, vals = self.merit(v, mu)

@@ -557,7 +557,7 @@ def _start_direction(piece: Piece) -> tuple[np.ndarray | None, str]:
 
 
 def _unicycle(robot: Robot, traj: Trajectory, grid: np.ndarray) -> list[Excess]:
-    """Speed, turn rate, heading continuity and start heading of a kinematic unicycle."""
+    """Speed (max and min), turn rate, heading continuity, heading at rest and start heading of a kinematic unicycle."""
     vmax, wmax = float(robot.max_speed), float(robot.max_turn_rate)  # type: ignore[arg-type]
     turn = _Best("turn_rate", "rad/s", TURN_RATE_RTOL * wmax)
     for piece in traj.pieces:

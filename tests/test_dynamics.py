@@ -20,12 +20,12 @@ from ntgdsl.errors import MissionError
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.terms.acceleration import AccelerationTerm
 from ntgdsl.terms.boundary import HeadingContinuityTerm, VelocityContinuityTerm
-from ntgdsl.terms.turn_rate import TurnRateTerm
+from ntgdsl.terms.turn_rate import MinSpeedTerm, TurnRateTerm
 from ntgdsl.verify import trajectories, verify
 
 SOLVE_SECONDS = 10.0
 DI_CHECKS = {"speed", "acceleration", "velocity_continuity", "start_velocity"}
-UNICYCLE_CHECKS = {"speed", "turn_rate", "heading_continuity", "heading_at_rest", "start_heading"}
+UNICYCLE_CHECKS = {"speed", "min_speed", "turn_rate", "heading_continuity", "heading_at_rest", "start_heading"}
 MISSIONS = small.OTHER_DYNAMICS
 
 
@@ -108,10 +108,14 @@ def _unicycle_turn_rate(sol, taus_of) -> tuple[float, float]:
     return worst, at
 
 
-def test_unicycle_solves_and_verifies_except_turn_rate(solved):
+UNICYCLES = ["unicycle_zone", "unicycle_heading"]
+
+
+@pytest.mark.parametrize("name", UNICYCLES)
+def test_unicycle_solves_and_verifies_except_turn_rate(solved, name):
     """Every check but the turn rate passes; the turn rate holds at the library's own samples
-    (8 per knot interval, as documented) to 1e-6 relative."""
-    sol = solved("unicycle_zone")
+    (8 per knot interval, as documented) to 1e-6 relative, and binds there."""
+    sol = solved(name)
     rep = verify(sol)
     assert UNICYCLE_CHECKS <= {c.name for c in rep.checks}
     assert {c.name for c in rep.failed} <= {"turn_rate"}, str(rep)
@@ -120,69 +124,69 @@ def test_unicycle_solves_and_verifies_except_turn_rate(solved):
     n = max(m.solver.samples_per_segment, 8 * m.spline.intervals + 1)
     at_samples, _ = _unicycle_turn_rate(sol, lambda p: np.linspace(0.0, 1.0, n))
     assert at_samples <= 1e-6 * m.robots[0].max_turn_rate
-    # the bound binds: it is what shapes the detour around the zone
-    assert at_samples >= -1e-3
+    assert at_samples >= -1e-3  # the bound binds: it shapes the path
+
+
+@pytest.mark.parametrize("name", UNICYCLES)
+def test_unicycle_keeps_moving(solved, name):
+    """min_speed (default 0.2 max_speed) holds everywhere, so there is no stop to pivot in."""
+    rep = verify(solved(name))
+    assert rep["min_speed"].ok and rep["min_speed"].worst <= 1e-6
+    assert rep["heading_at_rest"].ok and not math.isfinite(rep["heading_at_rest"].worst)  # never at rest
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "library imposes the turn rate at 8 samples per knot interval only (ntgdsl/terms/turn_rate.py): on "
-    "unicycle_zone (max_turn_rate 0.3 rad/s) the worst |turn rate| between samples is 0.30235 rad/s "
-    "(at tau = 0.6406 of to_look, midway between two samples), an excess of 2.35e-3 rad/s (0.8 %) vs the verifier's 1e-6 relative tolerance"))
-def test_unicycle_turn_rate_holds_between_samples(solved):
-    sol = solved("unicycle_zone")
+    "library imposes the turn rate at 8 samples per knot interval only (ntgdsl/terms/turn_rate.py "
+    "TurnRateTerm): between samples it exceeds max_turn_rate; worst |turn rate| on the verifier's grid: "
+    "unicycle_zone 0.302354 rad/s vs 0.3 (+2.35e-3 rad/s, +0.78 %, to_look tau 0.6406, midway between "
+    "samples 20/32 and 21/32), unicycle_heading 0.502088 vs 0.5 (+2.09e-3 rad/s, +0.42 %, to_look2 tau "
+    "0.1094); verifier tolerance 1e-6 relative"))
+@pytest.mark.parametrize("name", UNICYCLES)
+def test_unicycle_turn_rate_holds_between_samples(solved, name):
+    sol = solved(name)
     c = verify(sol)["turn_rate"]
     between, _ = _unicycle_turn_rate(sol, lambda p: np.linspace(0.0, 1.0, 64 * p.intervals + 1))
     assert between == pytest.approx(c.worst, abs=1e-4)  # the verifier reports the true worst
+    # the excess is small: under 1 % of the bound
+    assert c.worst <= 0.01 * sol.mission.robots[0].max_turn_rate, c.detail
     assert c.ok, c.detail
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library bug (ntgdsl/dynamics/unicycle.py robot_constraints, ntgdsl/terms/boundary.py "
-    "HeadingContinuityTerm, ntgdsl/terms/turn_rate.py): all rows vanish where z' = 0, so the unicycle "
-    "stops and pivots instantly. unicycle_heading (start_heading pi/2) starts at rest and sets off at "
-    "heading pi/4 (start_heading off by 0.785 rad), and at look1's start turns 0.785 rad in place where "
-    "max_turn_rate 0.5 rad/s allows 0.002 rad (heading_at_rest +0.783 rad)"))
-def test_unicycle_start_heading_and_no_pivot_at_rest(solved):
+def test_unicycle_turns_where_the_heading_needs_it(solved):
+    """unicycle_heading starts heading north (pi/2) and must reach t1 to the north-east: it turns
+    while moving, at the bound, instead of pivoting."""
     rep = verify(solved("unicycle_heading"))
-    assert rep["start_heading"].ok, rep["start_heading"].detail
-    assert rep["heading_at_rest"].ok, rep["heading_at_rest"].detail
+    assert rep["start_heading"].worst <= 1e-3 and rep["heading_continuity"].ok
+    assert rep["turn_rate"].worst >= -1e-3
 
 
-def test_unicycle_heading_continuous_where_moving(solved):
-    """What the library does guarantee on unicycle_heading: speed, turn rate and the heading
-    across boundaries where both sides move."""
-    rep = verify(solved("unicycle_heading"))
-    for name in ("speed", "turn_rate", "heading_continuity", "target_region", "continuity", "start"):
-        assert rep[name].ok, str(rep)
+def test_min_speed_key():
+    text = small.unicycle_heading().replace("max_turn_rate = 0.5", "max_turn_rate = 0.5\nmin_speed = 1.0")
+    m = ntgdsl.loads_mission(text)
+    assert m.robots[0].min_speed == 1.0
+    _problem(text.replace("min_speed = 1.0", "min_speed = 3.0"), "robots[0].min_speed",
+             "must be less than max_speed (3.0 m/s), got 3.0")
+    _problem(text.replace("min_speed = 1.0", "min_speed = 0.0"), "robots[0].min_speed",
+             "must be > 0 [m/s] (a unicycle at rest has no heading), got 0.0")
+    _problem(small.di_two_targets().replace("max_accel = 2.0", "max_accel = 2.0\nmin_speed = 1.0"),
+             "robots[0].min_speed", "'min_speed' is not a key of dynamics 'double_integrator'")
+
+
+@pytest.mark.parametrize(("name", "order", "smoothness", "path", "message"), [
+    ("di_two_targets", 4, 1, "spline.smoothness", "dynamics 'double_integrator' needs smoothness >= 2"),
+    ("unicycle_heading", 4, 1, "spline.smoothness", "dynamics 'unicycle' needs smoothness >= 2"),
+    ("di_two_targets", 2, 1, "spline.order", "dynamics 'double_integrator' needs order >= 3, got 2"),
+    ("unicycle_heading", 2, 1, "spline.order", "dynamics 'unicycle' needs order >= 3, got 2"),
+])
+def test_spline_too_rough_for_the_model(name, order, smoothness, path, message):
+    """Smoothness 1 would let z' jump at interior breakpoints (velocity / heading jumps inside a segment),
+    order 2 has no z'' (no acceleration, no turn rate)."""
+    _problem(_with_spline(MISSIONS[name](), order, 4, smoothness), path, message)
 
 
 def _with_spline(text: str, order: int, intervals: int, smoothness: int) -> str:
     return (text.replace("order = 6", f"order = {order}").replace("intervals = 4", f"intervals = {intervals}")
             .replace("smoothness = 3", f"smoothness = {smoothness}"))
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "library bug: smoothness = 1 is accepted for double_integrator and unicycle (ntgdsl/mission.py "
-    "_semantic_problems, ntgdsl/dynamics/*._validate), but it leaves z' discontinuous at interior "
-    "breakpoints: with order 4, smoothness 1 the double integrator's velocity jumps by 3.4 m/s inside a "
-    "segment, the unicycle's heading by 0.59 rad. Expected: a MissionError (smoothness >= 2, order >= 3) or rows"))
-@pytest.mark.parametrize("name", ["di_two_targets", "unicycle_heading"])
-def test_smoothness_1_keeps_velocity_continuous(name):
-    m = ntgdsl.loads_mission(_with_spline(MISSIONS[name](), 4, 4, 1))
-    sol = ntgdsl.solve(m, backend="piqp")
-    rep = verify(sol)
-    check = "velocity_continuity" if name.startswith("di_") else "heading_continuity"
-    assert rep[check].ok, rep[check].detail
-
-
-@pytest.mark.xfail(strict=True, raises=(IndexError, pytest.fail.Exception), reason=(
-    "library bug: order 2 is accepted for double_integrator, then transcribe() raises IndexError in "
-    "ntgdsl/terms/acceleration.py:28 (derivative_control_map(2) of a degree-1 basis, ntgdsl/bspline.py:64); "
-    "expected a MissionError at load"))
-def test_double_integrator_order_2_is_a_mission_error():
-    text = _with_spline(small.di_two_targets(), 2, 4, 1)
-    with pytest.raises(MissionError):
-        ntgdsl.transcribe(ntgdsl.loads_mission(text))
 
 
 # --------------------------------------------------------------------------- Jacobians
@@ -220,6 +224,8 @@ JACOBIAN_CASES = [
         ("unicycle_heading", TurnRateTerm),
         ("unicycle_heading", HeadingContinuityTerm),
         ("unicycle_zone", TurnRateTerm),
+        ("unicycle_zone", MinSpeedTerm),
+        ("unicycle_heading", MinSpeedTerm),
     ]
     for seed in (0, 1, 2)
 ]
@@ -290,8 +296,8 @@ def test_unicycle_needs_max_turn_rate():
      "max_speed, max_accel, start_velocity, end_at_rest"),
     (small.di_two_targets, "start_heading = 0.5", "start_heading", "double_integrator",
      "max_speed, max_accel, start_velocity, end_at_rest"),
-    (small.unicycle_heading, "max_accel = 1.0", "max_accel", "unicycle", "max_speed, max_turn_rate, start_heading"),
-    (small.unicycle_heading, "end_at_rest = true", "end_at_rest", "unicycle", "max_speed, max_turn_rate, start_heading"),
+    (small.unicycle_heading, "max_accel = 1.0", "max_accel", "unicycle", "max_speed, max_turn_rate, start_heading, min_speed"),
+    (small.unicycle_heading, "end_at_rest = true", "end_at_rest", "unicycle", "max_speed, max_turn_rate, start_heading, min_speed"),
     (small.one_robot_one_target, "max_speed = 3.0", "max_speed", "single_integrator", "max_input"),
 ])
 def test_key_of_another_model_names_the_models_keys(factory, line, key, model, keys):

@@ -134,21 +134,15 @@ def test_max_distance_must_exceed_min_distance():
     _problem(text, "formations[0].max_distance", "must exceed min_distance, got 1.0")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library bug: ntgdsl/mission.py:368-369 (_problem_from_pydantic) words every Literal error as a "
-    "relation: phase = \"cruise\" gives \"unknown relation 'cruise' (valid: before, after, meets, ...)\""))
 def test_unknown_phase_lists_the_phases():
+    """An unknown formation phase lists the three phases."""
     text = small.formation_trio().replace('phase = "both"', 'phase = "cruise"')
     with pytest.raises(MissionError, match=r"formations\[0\]\.phase: .*'cruise'.*transit, action, both"):
         ntgdsl.loads_mission(text, source="<t>")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library gap: offsets that the start positions contradict (phase includes the first transit, r2 starts "
-    "3 m north of r1, offset 2 m) pass validation (ntgdsl/mission.py formations checks); solve() then "
-    "ends with status backend_error, 'projection of the initial guess onto the linear constraints failed: "
-    "primal infeasible', instead of a MissionError naming the starts and the offsets"))
 def test_offsets_contradicting_the_starts_are_a_mission_error():
+    """Offsets that must hold from t = 0 but contradict the start positions are refused at load time."""
     text = small.formation_offsets().replace("start = [0.0, 2.0]", "start = [0.0, 3.0]")
     with pytest.raises(MissionError, match="offsets"):
         ntgdsl.loads_mission(text, source="<t>")

@@ -360,7 +360,7 @@ def test_actions_found_by_kind_not_by_name():
 
 DYNAMICS_OK = ["di_two_targets", "di_moving_start", "formation_trio", "formation_offsets"]
 """Missions of the new models that the library solves to a verified plan (the unicycles are in
-test_dynamics.py: their turn rate is imposed at samples only, and they may pivot at rest)."""
+test_dynamics.py: the library imposes their turn rate at samples only, and it overshoots between them)."""
 
 
 @pytest.mark.parametrize("name", DYNAMICS_OK)
@@ -576,14 +576,9 @@ def _mission(dynamics: str, spline=(6, 4, 3), activities=("look1",)) -> "ntgdsl.
     keys = {"double_integrator": "max_speed = 20.0\nmax_accel = 100.0",
             "unicycle": "max_speed = 20.0\nmax_turn_rate = 0.5\nstart_heading = 0.0"}[dynamics]
     acts = ", ".join(f'{{ name = "{a}", target = "t1" }}' for a in activities)
-    return ntgdsl.loads_mission(f"""
+    m = ntgdsl.loads_mission(f"""
 [mission]
 name = "fake_{dynamics}"
-
-[spline]
-order = {spline[0]}
-intervals = {spline[1]}
-smoothness = {spline[2]}
 
 [[targets]]
 name = "t1"
@@ -597,6 +592,10 @@ start = [0.0, 0.0]
 {keys}
 activities = [{acts}]
 """)
+    # the library refuses splines too rough for the model; the verifier must still see through them
+    from ntgdsl.mission import SplineSettings
+
+    return m.model_copy(update={"spline": SplineSettings(order=spline[0], intervals=spline[1], smoothness=spline[2])})
 
 
 def _rest_to_rest(a, b, knots, order):
@@ -615,7 +614,8 @@ def _still(p, pt):
 
 @pytest.mark.parametrize("dynamics", ["double_integrator", "unicycle"])
 def test_jump_inside_a_segment(dynamics):
-    """Smoothness 1 leaves z' free to jump at interior breakpoints: east at 6/T m/s, then north."""
+    """Smoothness 1 leaves z' free to jump at interior breakpoints: east at 6/T m/s, then north
+    (the library now refuses such splines for these models; the verifier checks them all the same)."""
     m = _mission(dynamics, spline=(4, 2, 1))
     T = 2.0
     kink = ("to_look1", "transit", "look1", T, [0, 1, 2, 3, 3, 3, 3], [0, 0, 0, 0, 1, 2, 3])
