@@ -5,15 +5,20 @@ step d and slacks s >= 0:
 
 .. math::
 
-    \min_{d, s}\; \nabla J^T d + \tfrac12 d^T (\nabla^2 J + \textstyle\sum_i \lambda_i \nabla^2 c_i) d + \mu \mathbf 1^T s
+    \min_{d, s}\; \nabla J^T d + \tfrac12 d^T \nabla^2 J\, d + \mu\, w^T s
     \quad\text{s.t.}\quad l - A v \le A d \le u - A v,\;
     c(v) + \nabla c(v) d \le s,\; |d_j| \le \Delta\, \sigma_j
 
-(``sum_i lambda_i`` only over convex rows, with the previous QP's multipliers;
-sigma_j is 1 [m] for coefficients and 1/v_ref [s] for durations). Linear rows are
+(w: row weights, 1 except where a row set changes with v; sigma_j is 1 [m] for
+coefficients and 2/v_ref [s] for durations). Linear rows are
 exact and hard: the start is projected onto them once and every step keeps them.
 Slacks make every QP feasible. Nonlinear rows enter when they may become active
 (value above minus a screening distance) or were violated at a rejected trial.
+
+When the ratio is poor, a second-order correction re-solves the same QP with the
+constraint values taken at the trial point (Nocedal & Wright, sec. 18.3), which keeps
+steps on curved constraints (velocity continuity, turn rate) instead of shrinking the
+trust region.
 
 Step acceptance by the ratio of actual to predicted decrease of the merit
 ``phi(v) = J(v) + mu * sum max(0, c_i(v))`` (all rows, not only screened ones);
@@ -137,7 +142,6 @@ class Sqp:
         self.scale = np.ones(L.n)
         self.scale[L.T_slice] = 1.0 / max(v_ref, 1e-6) * 2.0
         self.sticky: dict[int, set[int]] = {i: set() for i in range(len(tr.terms))}
-        self.duals: dict[int, dict[int, float]] = {i: {} for i in range(len(tr.terms))}
         self._absA = abs(tr.A).tocsr()
         self._eq = tr.lower == tr.upper
         self.kept_linear = np.arange(len(tr.lower))
@@ -192,15 +196,6 @@ class Sqp:
         H = H.tocoo()
         hr, hc, hv = [H.row], [H.col], [H.data]
         hr.append(np.arange(n)); hc.append(np.arange(n)); hv.append(np.full(n, self.eps_prox))
-        off = 0
-        for term, ids in rows.parts:
-            if term.convex:
-                ti = self.tr.terms.index(term)
-                w = np.array([self.duals[ti].get(int(i), 0.0) for i in ids])
-                h = term.hessian(v, ids, w)
-                if h is not None:
-                    hr.append(h[0]); hc.append(h[1]); hv.append(h[2])
-            off += len(ids)
         P = sp.csc_matrix((np.concatenate(hv), (np.concatenate(hr), np.concatenate(hc))), shape=(n + ns, n + ns))
         P.sum_duplicates()
         P = sp.triu(P, format="csc")
@@ -337,7 +332,6 @@ class Sqp:
                         actual, ratio = phi - phi2, ratio2
             accepted = ratio > self.eta_accept and actual >= 0
             if accepted:
-                self._store_duals(rows, res.y, len(self.kept_linear))
                 v, phi, J, V, vals = v_try, phi_t, J_t, V_t, vals_t
                 x_prev = res.x
                 if ratio > self.eta_good and step > 0.9 * radius:
@@ -399,16 +393,6 @@ class Sqp:
                 self.sticky[ti].update(int(i) for i in missing)
                 grew = True
         return grew
-
-    def _store_duals(self, rows: _Rows, y: np.ndarray | None, n_lin: int) -> None:
-        if y is None:
-            return
-        off = n_lin
-        for term, ids in rows.parts:
-            ti = self.tr.terms.index(term)
-            if term.convex:
-                self.duals[ti] = {int(i): float(max(w, 0.0)) for i, w in zip(ids, y[off: off + len(ids)])}
-            off += len(ids)
 
     def _finish(self, status: Status, v: np.ndarray, mu: float, history: list[Iteration], t_start: float,
                 message: str = "", build_t: float = 0.0, qp_t: float = 0.0, qp_iters: int = 0) -> SqpResult:

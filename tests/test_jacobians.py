@@ -16,7 +16,7 @@ from scipy.interpolate import BSpline
 import missions as small
 import ntgdsl
 from ntgdsl.initial_guess import initial_guess
-from ntgdsl.terms import KeepOutTerm, SeparationTerm, TargetRegionTerm
+from ntgdsl.terms import KeepOutTerm, SeparationTerm
 from ntgdsl.transcription import Transcription, transcribe
 
 H = 1e-6
@@ -186,22 +186,6 @@ def _dummy_result():
     from ntgdsl.sqp import SqpResult, Status
 
     return SqpResult(Status.CONVERGED, np.zeros(0), 0.0, 0.0, [], [], "none", 0.0)
-
-
-@pytest.mark.parametrize("seed", SEEDS)
-def test_target_region_term_jacobian_and_hessian(seed):
-    tr = tr_of("two_robots_equals")
-    term = TargetRegionTerm(tr)
-    v = random_point(tr, seed)
-    ids, vals = term.values(v)
-    lin = term.linearize(v, ids)
-    close(dense(lin, tr.layout.n), term_fd(term, v, ids))
-    w = np.random.default_rng(seed).uniform(0, 1, len(ids))
-    r, c, hv = term.hessian(v, ids, w)
-    Hm = np.zeros((tr.layout.n, tr.layout.n))
-    np.add.at(Hm, (r, c), hv)
-    H_fd = fd_jacobian(lambda x: w @ dense(term.linearize(x, ids), tr.layout.n), v)
-    close(Hm, H_fd)
 
 
 def test_terms_present():

@@ -183,3 +183,34 @@ class FlatModel(ABC):
     def initial_speed_fraction(cls) -> float:
         """Fraction of the speed bound used by the straight-line initial guess."""
         return 0.7
+
+
+class SpeedBoundedModel(FlatModel):
+    """A model with a bound on the speed norm, ``max_speed`` [m/s], and a smooth velocity.
+
+    Shared by the double integrator and the unicycle: the speed bound is linear rows on the
+    control points of z' (:func:`speed_polygon_rows`); both need z'' and a continuous velocity.
+    """
+
+    @classmethod
+    def spline_requirements(cls) -> tuple[int, int]:
+        """z'' must exist (order >= 3) and z' be continuous inside a segment (smoothness >= 2)."""
+        return (3, 2)
+
+    @classmethod
+    def speed_bound(cls, robot: Robot) -> float:
+        assert robot.max_speed is not None
+        return float(robot.max_speed)
+
+    @classmethod
+    def min_travel_time(cls, robot: Robot, delta: np.ndarray, slack: float) -> float:
+        return max(float(np.hypot(*delta)) - slack, 0.0) / cls.speed_bound(robot)
+
+    @classmethod
+    def initial_speed_fraction(cls) -> float:
+        return 0.5
+
+    @classmethod
+    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows,
+                            facets: int) -> None:
+        speed_polygon_rows(basis, cols, cls.speed_bound(robot), facets, rows)

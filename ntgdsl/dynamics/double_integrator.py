@@ -6,14 +6,14 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from ntgdsl.dynamics.base import FlatModel, LinearRows, SegmentColumns, speed_polygon_rows
+from ntgdsl.dynamics.base import LinearRows, SegmentColumns, SpeedBoundedModel
 
 if TYPE_CHECKING:
     from ntgdsl.bspline import SplineBasis
     from ntgdsl.mission import Robot
 
 
-class DoubleIntegrator(FlatModel):
+class DoubleIntegrator(SpeedBoundedModel):
     r"""Planar double integrator: state (position, velocity), input acceleration.
 
     Flat output: position. Bounds |v| <= ``max_speed`` [m/s] (linear, on the control points of
@@ -35,29 +35,6 @@ class DoubleIntegrator(FlatModel):
         if robot.start_velocity is not None and robot.max_speed and np.hypot(*robot.start_velocity) > robot.max_speed:
             out.append(("start_velocity", f"speed {np.hypot(*robot.start_velocity):.3g} m/s exceeds max_speed {robot.max_speed} m/s"))
         return out
-
-    @classmethod
-    def spline_requirements(cls) -> tuple[int, int]:
-        """Acceleration needs z'' (order >= 3) and velocity continuous inside a segment (smoothness >= 2)."""
-        return (3, 2)
-
-    @classmethod
-    def speed_bound(cls, robot: Robot) -> float:
-        assert robot.max_speed is not None
-        return float(robot.max_speed)
-
-    @classmethod
-    def min_travel_time(cls, robot: Robot, delta: np.ndarray, slack: float) -> float:
-        return max(float(np.hypot(*delta)) - slack, 0.0) / cls.speed_bound(robot)
-
-    @classmethod
-    def initial_speed_fraction(cls) -> float:
-        return 0.5
-
-    @classmethod
-    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows,
-                            facets: int) -> None:
-        speed_polygon_rows(basis, cols, cls.speed_bound(robot), facets, rows)
 
     @classmethod
     def robot_constraints(cls, robot: Robot, basis: SplineBasis, cols: list[SegmentColumns], rows: LinearRows) -> None:

@@ -7,14 +7,14 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from ntgdsl.dynamics.base import FlatModel, LinearRows, SegmentColumns, speed_polygon_rows
+from ntgdsl.dynamics.base import LinearRows, SegmentColumns, SpeedBoundedModel
 
 if TYPE_CHECKING:
     from ntgdsl.bspline import SplineBasis
     from ntgdsl.mission import Robot
 
 
-class Unicycle(FlatModel):
+class Unicycle(SpeedBoundedModel):
     r"""Kinematic unicycle with speed and turn-rate bounds.
 
     Flat output: position. Heading :math:`\theta = \operatorname{atan2}(\dot y, \dot x)`, speed
@@ -46,29 +46,6 @@ class Unicycle(FlatModel):
     def min_speed(cls, robot: Robot) -> float:
         """Least speed [m/s]: ``min_speed``, default 0.2 ``max_speed``."""
         return float(robot.min_speed if robot.min_speed is not None else 0.2 * cls.speed_bound(robot))
-
-    @classmethod
-    def spline_requirements(cls) -> tuple[int, int]:
-        """Turn rate needs z'' (order >= 3) and the heading continuous inside a segment (smoothness >= 2)."""
-        return (3, 2)
-
-    @classmethod
-    def speed_bound(cls, robot: Robot) -> float:
-        assert robot.max_speed is not None
-        return float(robot.max_speed)
-
-    @classmethod
-    def min_travel_time(cls, robot: Robot, delta: np.ndarray, slack: float) -> float:
-        return max(float(np.hypot(*delta)) - slack, 0.0) / cls.speed_bound(robot)
-
-    @classmethod
-    def initial_speed_fraction(cls) -> float:
-        return 0.5
-
-    @classmethod
-    def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows,
-                            facets: int) -> None:
-        speed_polygon_rows(basis, cols, cls.speed_bound(robot), facets, rows)
 
     @classmethod
     def robot_constraints(cls, robot: Robot, basis: SplineBasis, cols: list[SegmentColumns], rows: LinearRows) -> None:

@@ -9,7 +9,6 @@ from ntgdsl.terms.base import Linearization, Term
 from ntgdsl.terms.formation import FormationDistanceTerm
 from ntgdsl.terms.keep_out import KeepOutTerm
 from ntgdsl.terms.separation import SeparationTerm
-from ntgdsl.terms.target_region import TargetRegionTerm
 
 if TYPE_CHECKING:
     from ntgdsl.transcription import Transcription
@@ -33,4 +32,4 @@ def build_terms(tr: Transcription) -> list[Term]:
     return terms
 
 
-__all__ = ["FormationDistanceTerm", "KeepOutTerm", "Linearization", "SeparationTerm", "TargetRegionTerm", "Term", "build_terms"]
+__all__ = ["FormationDistanceTerm", "KeepOutTerm", "Linearization", "SeparationTerm", "Term", "build_terms"]

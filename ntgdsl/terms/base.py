@@ -36,8 +36,6 @@ class Term(ABC):
     """
 
     kind: ClassVar[str]
-    convex: ClassVar[bool] = False
-    """Whether every row is convex in v (its curvature may enter the QP's Hessian)."""
     screened: ClassVar[bool] = True
     """Whether rows enter the QP only when near-active (values in metres); otherwise always all rows."""
 
@@ -62,7 +60,3 @@ class Term(ABC):
         A term whose row set changes with v gives entering rows weight 0, so the merit stays continuous.
         """
         return np.ones(len(ids))
-
-    def hessian(self, v: np.ndarray, ids: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """COO (row, col, val) of sum_i w_i * Hessian(c_i) for convex terms; None if not provided."""
-        return None
