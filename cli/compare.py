@@ -77,7 +77,8 @@ def compare(
     """
     from ntgdsl.backends import known_backend_syntax
     from ntgdsl.mission import load_mission
-    from ntgdsl.report import HARD_LIMIT_FACTOR, HARD_LIMIT_GRACE, command_line, run_comparison, write_report
+    from ntgdsl.report import (HARD_LIMIT_FACTOR, HARD_LIMIT_GRACE, command_line, environment, run_comparison,
+                               write_report)
     from ntgdsl.temporal import check_temporal
 
     if not (math.isfinite(time_limit) and time_limit > 0):
@@ -111,6 +112,7 @@ def compare(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     total = len(missions) * len(names) * repeats
+    env = environment()  # date and source revision as the runs start
     t0 = time.perf_counter()
     interrupted = False
     with Progress(TextColumn("[bold]compare[/bold]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -143,7 +145,7 @@ def compare(
         _error("interrupted before any run finished; no report written")
         raise typer.Exit(EXIT_INTERRUPTED)
     try:
-        files_written, summary = write_report(runs, directory, settings, missions)
+        files_written, summary = write_report(runs, directory, settings, missions, env)
     except OSError as e:
         _error(f"{directory}: cannot write the report: {e.strerror or e}")
         raise typer.Exit(EXIT_BAD_INPUT) from None

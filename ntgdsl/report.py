@@ -1088,7 +1088,7 @@ class ReportFiles:
 
 
 def write_report(runs: Sequence[Run], directory: Path, settings: dict[str, Any],
-                 missions: Sequence[Mission] = ()) -> tuple[ReportFiles, Summary]:
+                 missions: Sequence[Mission] = (), env: dict[str, Any] | None = None) -> tuple[ReportFiles, Summary]:
     """Write report.md, results.csv, results.json and the figures into ``directory``.
 
     Parameters
@@ -1102,6 +1102,8 @@ def write_report(runs: Sequence[Run], directory: Path, settings: dict[str, Any],
         ``hard_limit`` [s], ``isolate``, ``elapsed`` [s], ``interrupted``.
     missions
         The missions compared, for their solver settings and feasibility tolerance.
+    env
+        :func:`environment` as captured when the runs started (default: now).
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -1112,7 +1114,7 @@ def write_report(runs: Sequence[Run], directory: Path, settings: dict[str, Any],
         lab: (f"qp_tolerance {m.solver.qp_tolerance:g}, tolerance {m.solver.tolerance:g}, feasibility_tolerance "
               f"{m.solver.feasibility_tolerance:g} m, max_iterations {m.solver.max_iterations}")
         for lab, m in by_label.items()}
-    meta = {"environment": environment(), "settings": dict(settings), "solver_settings": solver_settings,
+    meta = {"environment": env if env is not None else environment(), "settings": dict(settings), "solver_settings": solver_settings,
             "definitions": {"shift_ms": SHIFT_MS, "qpbenchmark_shift_s": QPBENCHMARK_SHIFT_S,
                             "success": "converged and verify ok and wall_time <= time_limit"}}
     figures: dict[str, str] = {}

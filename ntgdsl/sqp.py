@@ -240,8 +240,8 @@ class Sqp:
         from ntgdsl.backends import make_backend
 
         n = tr.layout.n
-        b = make_backend(self.backend.__class__.name if not hasattr(self.backend, "solver") else "piqp",
-                         self.settings.qp_tolerance)
+        # a fresh solver of the same kind (this QP's pattern differs from the SQP's)
+        b = make_backend(self.backend.label if self.backend is not None else "piqp", self.settings.qp_tolerance)
         Av = tr.A @ v0
         qp = QP(sp.identity(n, format="csc"), np.zeros(n), tr.A.tocsc(), tr.lower - Av, tr.upper - Av,
                 np.full(n, -np.inf), np.full(n, np.inf))
@@ -323,6 +323,7 @@ class Sqp:
                 if soc is not None:
                     d2, res2 = soc
                     qp_t += res2.solve_time
+                    build_t += res2.setup_time
                     qp_iters += res2.iterations
                     v2 = v + d2
                     phi2, J2, V2, vals2 = self.merit(v2, mu)
