@@ -132,7 +132,7 @@ def initial_guess(tr: Transcription) -> np.ndarray:
     places = _places(tr)
     paths = _paths(tr)
     gr = basis.greville
-    for ri, robot in enumerate(tr.mission.robots):
+    for ri in range(len(tr.mission.robots)):
         for g in tr.timeline.robot_segments[ri]:
             c = L.cols(g)
             if g in places:  # action: hold the point, or pass from entry to exit

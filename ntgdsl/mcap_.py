@@ -67,7 +67,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO, Iterator
 
 import numpy as np
 
-from ntgdsl.errors import LogFileError, NtgError
+from ntgdsl.errors import LogFileError
 from ntgdsl.foxglove_schemas import foxglove_schema
 
 if TYPE_CHECKING:

@@ -260,7 +260,6 @@ class Sqp:
         """Run the SQP from v0."""
         s = self.settings
         t_start = time.perf_counter()
-        name = getattr(self.backend, "label", self.backend.name)
         history: list[Iteration] = []
         mu, radius = s.penalty, s.trust_radius
         try:
@@ -270,7 +269,7 @@ class Sqp:
         except BackendError as e:
             return self._finish(Status.BACKEND_ERROR, v0, mu, history, t_start, str(e))
         phi, J, V, vals = self.merit(v, mu)
-        y_prev = x_prev = None
+        x_prev = None
         build_t = qp_t = 0.0
         qp_iters = 0
         fails = 0

@@ -280,7 +280,7 @@ def test_nan_and_inf_are_rejected(mission_dict, to_toml, edit, path: str, shown:
     d = mission_dict()
     edit(d)
     text = to_toml(d)
-    assert re.search(rf"= .*-?\b(nan|inf)\b", text)  # really written as TOML nan / inf literals
+    assert re.search(r"= .*-?\b(nan|inf)\b", text)  # really written as TOML nan / inf literals
     one_problem(text, path, f"must be a finite number, got {shown}")
 
 

@@ -7,7 +7,6 @@ from typing import ClassVar
 
 import numpy as np
 import piqp
-import scipy.sparse as sp
 
 from ntgdsl.backends.base import QPBackend
 from ntgdsl.errors import BackendError

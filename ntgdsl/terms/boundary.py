@@ -31,9 +31,8 @@ class _BoundaryTerm(Term):
         return out
 
     def _cols(self, g, h):
-        L, p = self.tr.layout, self.tr.basis.n_coefficients
-        cg, ch = L.cols(g), L.cols(h)
-        return cg, ch
+        L = self.tr.layout
+        return L.cols(g), L.cols(h)
 
 
 class VelocityContinuityTerm(_BoundaryTerm):

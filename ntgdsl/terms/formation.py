@@ -87,7 +87,7 @@ class FormationDistanceTerm(Term):
 
     def linearize(self, v, ids):
         Rk, m, mn, n, K, val = self._geom(v, ids)
-        L, p = self.tr.layout, self.tr.basis.n_coefficients
+        p = self.tr.basis.n_coefficients
         rows, cols, vals = [], [], []
         # d(n.R_k)/dR_k = n ;  d(n.R_k)/dR_l (l on the interval) += (I - n n^T) R_k / (K |m|)
         proj = Rk - np.einsum("ka,ka->k", n, Rk)[:, None] * n  # (I - n n^T) R_k
