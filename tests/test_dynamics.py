@@ -113,18 +113,17 @@ UNICYCLES = ["unicycle_zone", "unicycle_heading"]
 
 @pytest.mark.parametrize("name", UNICYCLES)
 def test_unicycle_solves_and_verifies_except_turn_rate(solved, name):
-    """Every check but the turn rate passes; the turn rate holds at the library's own samples
-    (8 per knot interval, as documented) to 1e-6 relative, and binds there."""
+    """Every check passes, the turn rate included (imposed on Bernstein coefficients per knot interval,
+    so it holds at every instant), and the bound shapes the path: the worst turn rate on a fine grid
+    comes within 5 % of max_turn_rate (the Bernstein condition is conservative)."""
     sol = solved(name)
     rep = verify(sol)
     assert UNICYCLE_CHECKS <= {c.name for c in rep.checks}
-    assert {c.name for c in rep.failed} <= {"turn_rate"}, str(rep)
+    assert not rep.failed, str(rep)
     assert rep["start_heading"].ok and "from its velocity" in rep["start_heading"].detail
-    m = sol.mission
-    n = max(m.solver.samples_per_segment, 8 * m.spline.intervals + 1)
-    at_samples, _ = _unicycle_turn_rate(sol, lambda p: np.linspace(0.0, 1.0, n))
-    assert at_samples <= 1e-6 * m.robots[0].max_turn_rate
-    assert at_samples >= -1e-3  # the bound binds: it shapes the path
+    worst, _ = _unicycle_turn_rate(sol, lambda p: np.linspace(0.0, 1.0, 2049))
+    assert worst <= 1e-6 * sol.mission.robots[0].max_turn_rate
+    assert worst >= -0.05 * sol.mission.robots[0].max_turn_rate
 
 
 @pytest.mark.parametrize("name", UNICYCLES)
@@ -135,12 +134,6 @@ def test_unicycle_keeps_moving(solved, name):
     assert rep["heading_at_rest"].ok and not math.isfinite(rep["heading_at_rest"].worst)  # never at rest
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library imposes the turn rate at 8 samples per knot interval only (ntgdsl/terms/turn_rate.py "
-    "TurnRateTerm): between samples it exceeds max_turn_rate; worst |turn rate| on the verifier's grid: "
-    "unicycle_zone 0.302354 rad/s vs 0.3 (+2.35e-3 rad/s, +0.78 %, to_look tau 0.6406, midway between "
-    "samples 20/32 and 21/32), unicycle_heading 0.502088 vs 0.5 (+2.09e-3 rad/s, +0.42 %, to_look2 tau "
-    "0.1094); verifier tolerance 1e-6 relative"))
 @pytest.mark.parametrize("name", UNICYCLES)
 def test_unicycle_turn_rate_holds_between_samples(solved, name):
     sol = solved(name)

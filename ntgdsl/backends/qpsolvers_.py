@@ -74,7 +74,9 @@ class QpsolversBackend(QPBackend):
             nh = int(hi.sum())
             y[hi] += sol.z[:nh]
             y[lo] -= sol.z[nh:]
-        info = sol.extras.get("info") if isinstance(sol.extras, dict) else None
-        iters = int(getattr(info, "iter", 0) or 0) if info is not None else 0
+        # iteration counts: extras["info"].iter (osqp, piqp, proxqp) or extras["iter"] (scs); clarabel and highs give none
+        extras = sol.extras if isinstance(sol.extras, dict) else {}
+        info = extras.get("info")
+        iters = int(getattr(info, "iter", 0) or extras.get("iter", 0) or 0)
         return QPResult(QPStatus.SOLVED, np.asarray(sol.x), y, sol.z_box, iterations=iters, setup_time=setup,
                         solve_time=wall, raw_status="found")

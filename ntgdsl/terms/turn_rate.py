@@ -1,20 +1,50 @@
-"""Turn-rate bound of a unicycle."""
+"""Turn-rate and minimum-speed rows of a unicycle."""
 
 from __future__ import annotations
 
 from typing import ClassVar
 
 import numpy as np
+from scipy.special import comb
 
 from ntgdsl.terms.base import Linearization, Term
 
 
-class TurnRateTerm(Term):
-    r"""``+-(x' y'' - y' x'') - omega_max T (x'^2 + y'^2) <= 0`` at samples of every segment.
+def _bernstein_vandermonde(d: int, s: np.ndarray) -> np.ndarray:
+    """V[i, k] = b_k^d(s_i), the Bernstein basis of degree d on [0, 1] at points s."""
+    k = np.arange(d + 1)
+    return comb(d, k)[None, :] * s[:, None] ** k[None, :] * (1 - s[:, None]) ** (d - k)[None, :]
 
-    With x' = dx/dtau etc., :math:`\dot\theta = (x'y'' - y'x'') / (T |z'|^2)`, so the rows are
-    :math:`|\dot\theta| \le \omega_{max}` multiplied by the positive :math:`T |z'|^2`.
-    Samples: 8 per knot interval. Units [m^2] per tau^3.
+
+def _product_weights(m: int, n: int) -> np.ndarray:
+    """W[k, i, l] with (sum_i a_i b^m_i)(sum_l c_l b^n_l) = sum_k (sum_il W[k,i,l] a_i c_l) b^(m+n)_k."""
+    W = np.zeros((m + n + 1, m + 1, n + 1))
+    for i in range(m + 1):
+        for l in range(n + 1):
+            W[i + l, i, l] = comb(m, i) * comb(n, l) / comb(m + n, i + l)
+    return W
+
+
+def _elevation(n: int) -> np.ndarray:
+    """E (n+2, n+1): Bernstein coefficients of degree n as degree n + 1."""
+    E = np.zeros((n + 2, n + 1))
+    for k in range(n + 2):
+        if k >= 1:
+            E[k, k - 1] = k / (n + 1)
+        if k <= n:
+            E[k, k] = 1 - k / (n + 1)
+    return E
+
+
+class TurnRateTerm(Term):
+    r"""Turn rate ``|theta_dot| <= omega_max`` on every knot interval, at every tau (not at samples).
+
+    With x' = dx/dtau etc., :math:`\dot\theta = (x'y'' - y'x'') / (T |z'|^2)`, so the bound is
+    :math:`f_\pm = \omega_{max} T (x'^2 + y'^2) \mp (x'y'' - y'x'') \ge 0`. On a knot interval both
+    terms are polynomials in tau of degree 2(k - 2); their Bernstein coefficients are bilinear in
+    the spline coefficients (product formula), and requiring every Bernstein coefficient of
+    :math:`f_\pm` to be >= 0 makes :math:`f_\pm \ge 0` on the whole interval (Bernstein polynomials
+    are nonnegative and sum to one). Rows: ``-F_k <= 0``; units [m^2] per tau^3.
     """
 
     kind: ClassVar[str] = "turn_rate"
@@ -24,36 +54,65 @@ class TurnRateTerm(Term):
         super().__init__(tr)
         robot = tr.mission.robots[robot_index]
         self.omega = float(robot.max_turn_rate)
-        M = max(tr.mission.solver.samples_per_segment, 8 * tr.basis.intervals + 1)
-        self.tau = np.linspace(0.0, 1.0, M)
-        self.B1 = tr.basis.collocation(self.tau, 1).toarray()
-        self.B2 = tr.basis.collocation(self.tau, 2).toarray()
+        basis = tr.basis
+        k, L = basis.order, basis.intervals
+        d1, d2 = k - 2, k - 3  # degrees of z' and z'' on a knot interval
+        self.d1, self.d2 = d1, d2
+        # per interval j: M1[j] (d1+1, p) and M2[j] (d2+1, p) map coefficients to Bernstein coefficients
+        M1, M2 = [], []
+        for j in range(L):
+            a, b = j / L, (j + 1) / L
+            s1 = np.linspace(0.0, 1.0, d1 + 1)
+            s1[0], s1[-1] = 1e-12, 1 - 1e-12  # stay inside the interval (one-sided derivatives at knots)
+            M1.append(np.linalg.solve(_bernstein_vandermonde(d1, s1), basis.collocation(a + (b - a) * s1, 1).toarray()))
+            if d2 >= 0:
+                s2 = np.linspace(0.0, 1.0, d2 + 1) if d2 > 0 else np.array([0.5])
+                s2 = np.clip(s2, 1e-12, 1 - 1e-12)
+                M2.append(np.linalg.solve(_bernstein_vandermonde(d2, s2), basis.collocation(a + (b - a) * s2, 2).toarray()))
+        self.M1 = np.array(M1)  # (L, d1+1, p)
+        self.M2 = np.array(M2)  # (L, d2+1, p)
+        # cross (degree d1 + d2) elevated to degree 2 d1; square (degree 2 d1)
+        self.Wc = np.einsum("kn,nil->kil", _elevation(d1 + d2), _product_weights(d1, d2))
+        self.Ws = _product_weights(d1, d1)
+        nK = 2 * d1 + 1
         gids = np.asarray(tr.timeline.robot_segments[robot_index])
-        g, q, s = (a.ravel() for a in np.meshgrid(gids, np.arange(M), np.array([1.0, -1.0]), indexing="ij"))
-        self.g, self.q, self.s = g, q, s
+        g, j, sgn, kk = (a.ravel() for a in np.meshgrid(gids, np.arange(L), np.array([1.0, -1.0]), np.arange(nK),
+                                                          indexing="ij"))
+        self.g, self.j, self.s, self.k = g, j, sgn, kk
         self.ids = np.arange(len(g))
 
-    def _parts(self, v, ids):
+    def _coeffs(self, v, ids):
         C = self.tr.layout.coefficients(v)
-        g, q = self.g[ids], self.q[ids]
-        B1, B2 = self.B1[q], self.B2[q]
-        x1 = np.einsum("kp,kp->k", B1, C[g, 0]); y1 = np.einsum("kp,kp->k", B1, C[g, 1])
-        x2 = np.einsum("kp,kp->k", B2, C[g, 0]); y2 = np.einsum("kp,kp->k", B2, C[g, 1])
+        g, j = self.g[ids], self.j[ids]
+        M1, M2 = self.M1[j], self.M2[j]  # (K, d1+1, p), (K, d2+1, p)
+        ax = np.einsum("kip,kp->ki", M1, C[g, 0]); ay = np.einsum("kip,kp->ki", M1, C[g, 1])
+        bx = np.einsum("kip,kp->ki", M2, C[g, 0]); by = np.einsum("kip,kp->ki", M2, C[g, 1])
         T = v[self.tr.layout.T_slice][g]
-        return g, B1, B2, x1, y1, x2, y2, T
+        return g, M1, M2, ax, ay, bx, by, T
+
+    def _value(self, ax, ay, bx, by, T, ids):
+        Wc, Ws, kk, s = self.Wc[self.k[ids]], self.Ws[self.k[ids]], self.k[ids], self.s[ids]
+        cross = np.einsum("kil,ki,kl->k", Wc, ax, by) - np.einsum("kil,ki,kl->k", Wc, ay, bx)
+        sq = np.einsum("kil,ki,kl->k", Ws, ax, ax) + np.einsum("kil,ki,kl->k", Ws, ay, ay)
+        return s * cross - self.omega * T * sq, Wc, Ws, s, sq
 
     def values(self, v):
-        g, B1, B2, x1, y1, x2, y2, T = self._parts(v, self.ids)
-        return self.ids, self.s * (x1 * y2 - y1 * x2) - self.omega * T * (x1**2 + y1**2)
+        g, M1, M2, ax, ay, bx, by, T = self._coeffs(v, self.ids)
+        return self.ids, self._value(ax, ay, bx, by, T, self.ids)[0]
 
     def linearize(self, v, ids):
-        g, B1, B2, x1, y1, x2, y2, T = self._parts(v, ids)
-        s = self.s[ids]
-        val = s * (x1 * y2 - y1 * x2) - self.omega * T * (x1**2 + y1**2)
+        g, M1, M2, ax, ay, bx, by, T = self._coeffs(v, ids)
+        val, Wc, Ws, s, sq = self._value(ax, ay, bx, by, T, ids)
+        # d cross / d cx = sum_il Wc (M1_i by_l) - sum_il Wc (ay_i M2_l); d cross / d cy = sum Wc ax_i M2_l - sum Wc M1_i bx_l
+        dcross_x = np.einsum("kil,kip,kl->kp", Wc, M1, by) - np.einsum("kil,ki,klp->kp", Wc, ay, M2)
+        dcross_y = np.einsum("kil,ki,klp->kp", Wc, ax, M2) - np.einsum("kil,kip,kl->kp", Wc, M1, bx)
+        dsq_x = np.einsum("kil,kip,kl->kp", Ws, M1, ax) + np.einsum("kil,ki,klp->kp", Ws, ax, M1)
+        dsq_y = np.einsum("kil,kip,kl->kp", Ws, M1, ay) + np.einsum("kil,ki,klp->kp", Ws, ay, M1)
+        wT = (self.omega * T)[:, None]
+        dx = s[:, None] * dcross_x - wT * dsq_x
+        dy = s[:, None] * dcross_y - wT * dsq_y
+        dT = -self.omega * sq
         L, p = self.tr.layout, self.tr.basis.n_coefficients
-        dx = (s * y2 - 2 * self.omega * T * x1)[:, None] * B1 - (s * y1)[:, None] * B2
-        dy = (s * x1)[:, None] * B2 - (s * x2 + 2 * self.omega * T * y1)[:, None] * B1
-        dT = -self.omega * (x1**2 + y1**2)
         K = len(ids)
         base = g * 2 * p
         cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
@@ -62,14 +121,16 @@ class TurnRateTerm(Term):
 
     def describe(self, v, row_id, value):
         seg = self.tr.timeline.segments[self.g[row_id]]
-        return f"turn rate: {seg.robot} turns faster than max_turn_rate during {seg.name} (tau = {self.tau[self.q[row_id]]:.2f})"
+        return (f"turn rate: {seg.robot} may turn faster than max_turn_rate during {seg.name} "
+                f"(knot interval {self.j[row_id]}, Bernstein coefficient {self.k[row_id]})")
 
 
 class MinSpeedTerm(TurnRateTerm):
-    r"""``v_min T - |z'(tau)| <= 0`` at the turn-rate samples (keeps a unicycle moving).
+    r"""Least speed ``|z'(tau)| >= v_min T`` on every knot interval, at every tau.
 
-    The linearization is the half-plane ``v_min T - n . z' <= 0`` with n the current direction
-    of z': it implies the true row (convex inner approximation). Units [m] per tau.
+    Sufficient condition: every Bernstein coefficient S_k of ``x'^2 + y'^2`` (degree 2(k - 2)) is at
+    least ``(v_min T)^2`` (Bernstein polynomials are nonnegative and sum to one). Rows
+    ``(v_min T)^2 - S_k <= 0``, units [m^2] per tau^2; nonconvex, linearized by the SQP.
     """
 
     kind: ClassVar[str] = "min_speed"
@@ -78,33 +139,33 @@ class MinSpeedTerm(TurnRateTerm):
         super().__init__(tr, robot_index)
         from ntgdsl.dynamics.unicycle import Unicycle
 
-        robot = tr.mission.robots[robot_index]
-        self.vmin = Unicycle.min_speed(robot)
-        heading = robot.start_heading or 0.0
-        self.fallback = np.array([np.cos(heading), np.sin(heading)])
-        keep = self.s > 0  # one row per sample
-        self.g, self.q, self.s = self.g[keep], self.q[keep], self.s[keep]
+        self.vmin = Unicycle.min_speed(tr.mission.robots[robot_index])
+        keep = self.s > 0  # one row per Bernstein coefficient
+        self.g, self.j, self.s, self.k = self.g[keep], self.j[keep], self.s[keep], self.k[keep]
         self.ids = np.arange(len(self.g))
 
-    def _speed(self, v, ids):
-        g, B1, B2, x1, y1, x2, y2, T = self._parts(v, ids)
-        sp = np.hypot(x1, y1)
-        n = np.where(sp[:, None] > 1e-9, np.stack([x1, y1], axis=1) / np.maximum(sp, 1e-9)[:, None], self.fallback)
-        return g, B1, T, sp, n
+    def _sq(self, v, ids):
+        g, M1, M2, ax, ay, bx, by, T = self._coeffs(v, ids)
+        Ws = self.Ws[self.k[ids]]
+        sq = np.einsum("kil,ki,kl->k", Ws, ax, ax) + np.einsum("kil,ki,kl->k", Ws, ay, ay)
+        return g, M1, ax, ay, T, Ws, sq
 
     def values(self, v):
-        g, B1, T, sp, n = self._speed(v, self.ids)
-        return self.ids, self.vmin * T - sp
+        g, M1, ax, ay, T, Ws, sq = self._sq(v, self.ids)
+        return self.ids, (self.vmin * T) ** 2 - sq
 
     def linearize(self, v, ids):
-        g, B1, T, sp, n = self._speed(v, ids)
+        g, M1, ax, ay, T, Ws, sq = self._sq(v, ids)
+        dsq_x = np.einsum("kil,kip,kl->kp", Ws, M1, ax) + np.einsum("kil,ki,klp->kp", Ws, ax, M1)
+        dsq_y = np.einsum("kil,kip,kl->kp", Ws, M1, ay) + np.einsum("kil,ki,klp->kp", Ws, ay, M1)
         L, p = self.tr.layout, self.tr.basis.n_coefficients
         K = len(ids)
         base = g * 2 * p
         cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
-        vals = np.concatenate([-n[:, :1] * B1, -n[:, 1:] * B1, np.full((K, 1), self.vmin)], axis=1)
-        return Linearization(ids, self.vmin * T - sp, np.repeat(np.arange(K), 2 * p + 1), cols.ravel(), vals.ravel())
+        vals = np.concatenate([-dsq_x, -dsq_y, (2 * self.vmin**2 * T)[:, None]], axis=1)
+        return Linearization(ids, (self.vmin * T) ** 2 - sq, np.repeat(np.arange(K), 2 * p + 1), cols.ravel(), vals.ravel())
 
     def describe(self, v, row_id, value):
         seg = self.tr.timeline.segments[self.g[row_id]]
-        return f"min speed: {seg.robot} slower than min_speed {self.vmin:g} m/s during {seg.name} (tau = {self.tau[self.q[row_id]]:.2f})"
+        return (f"min speed: {seg.robot} may be slower than min_speed {self.vmin:g} m/s during {seg.name} "
+                f"(knot interval {self.j[row_id]})")
