@@ -297,9 +297,47 @@ def mission_from_dict(data: dict[str, Any], source: str = "<dict>", text: str = 
     try:
         mission = Mission.model_validate({**data, "source": source, "text": text})
     except ValidationError as e:
-        raise MissionError(source, [_problem_from_pydantic(err) for err in e.errors()]) from None
+        problems = [_problem_from_pydantic(err) for err in e.errors()]
+        # report the cross-reference problems in the same pass where the type errors allow it
+        raise MissionError(source, problems + _semantic_problems_despite(data, e.errors(), source)) from None
     validate_mission(mission)
     return mission
+
+
+def _semantic_problems_despite(data: dict[str, Any], errors: list, source: str) -> list[Problem]:
+    """Semantic problems of the mission with its badly typed optional keys and unknown keys removed.
+
+    Empty when a required key is missing or wrong (the mission cannot be read that far); problems at
+    or below a removed key's table are left out, since they would only repeat the type error.
+    """
+    import copy
+
+    fixed = copy.deepcopy(data)
+    removed: list[tuple[Any, ...]] = []
+    for err in errors:
+        loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+        # the deepest dict key on the path (tuple elements like start[1] belong to their key)
+        while loc and isinstance(loc[-1], int):
+            loc = loc[:-1]
+        if not loc or err["type"] == "missing":
+            return []
+        model = _model_at(loc)
+        field = model.model_fields.get(loc[-1]) if model is not None else None
+        if err["type"] != "extra_forbidden" and (field is None or field.is_required()):
+            return []
+        parent: Any = fixed
+        for part in loc[:-1]:
+            parent = parent[part]
+        if isinstance(parent, dict):
+            parent.pop(loc[-1], None)
+            removed.append(loc)
+    try:
+        mission = Mission.model_validate({**fixed, "source": source, "text": ""})
+    except ValidationError:
+        return []
+    prefixes = {_path(loc) for loc in removed}
+    return [p for p in _semantic_problems(mission)
+            if not any(p.path == q or p.path.startswith(q + ".") or p.path.startswith(q + "[") for q in prefixes)]
 
 
 def validate_mission(mission: Mission) -> Mission:

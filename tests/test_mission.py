@@ -635,3 +635,26 @@ def test_activity_named_like_a_transit_is_rejected(mission_dict, to_toml) -> Non
     acts.append({**acts[0], "name": f"to_{acts[0]['name']}"})
     with pytest.raises(MissionError, match=re.escape(f"is the name of the transit to '{acts[0]['name']}'")):
         loads_mission(to_toml(d), source=SRC)
+
+
+def test_typo_and_cross_reference_errors_reported_together(mission_dict, to_toml) -> None:
+    """A misspelt key and an unknown target in the same file are both reported in one pass."""
+    d = mission_dict()
+    d["mission"]["seperation"] = 5.0
+    d["robots"][0]["activities"][0]["target"] = "zz"
+    with pytest.raises(MissionError) as info:
+        loads_mission(to_toml(d), source=SRC)
+    text = str(info.value)
+    assert "mission.seperation: unknown key 'seperation'" in text
+    assert "robots[0].activities[0].target: unknown target 'zz'" in text
+    assert len(info.value.problems) == 2
+
+
+def test_bad_required_value_reports_only_the_type_error(mission_dict, to_toml) -> None:
+    """When a required value is unusable the cross-reference checks are not guessed at."""
+    d = mission_dict()
+    d["targets"][0]["radius"] = "ten"
+    d["robots"][0]["activities"][0]["target"] = "zz"
+    with pytest.raises(MissionError) as info:
+        loads_mission(to_toml(d), source=SRC)
+    assert [p.path for p in info.value.problems] == ["targets[0].radius"]
