@@ -170,7 +170,7 @@ class Sqp:
         off = 0
         for ti, (term, (ids, c)) in enumerate(zip(self.tr.terms, vals)):
             keep = c > -self.screen if term.screened else np.ones(len(c), bool)
-            sel = ids[keep]
+            sel = term.thin(ids[keep], c[keep])
             if self.sticky[ti]:
                 sel = np.union1d(sel, np.fromiter(self.sticky[ti], int))
                 sel = sel[np.isin(sel, ids)]  # rows past the current horizon repeat its last row
@@ -191,7 +191,10 @@ class Sqp:
 
     def _qp(self, v: np.ndarray, mu: float, radius: float, rows: _Rows) -> tuple[QP, float, np.ndarray]:
         tr = self.tr
-        n, ns = tr.layout.n, rows.J.shape[0]
+        # only rows violated at v need a slack: the others hold at d = 0, so the QP stays feasible,
+        # and the LP-like slack block is what slows first-order solvers (OSQP) most
+        slacked = np.flatnonzero(rows.c > 0)
+        n, ns, mr = tr.layout.n, len(slacked), rows.J.shape[0]
         J0, g, H = tr.cost_derivatives(v)
         H = H.tocoo()
         hr, hc, hv = [H.row], [H.col], [H.data]
@@ -201,7 +204,8 @@ class Sqp:
         P = sp.triu(P, format="csc")
         P.sort_indices()
         w = np.concatenate([term.weights(v, ids) for term, ids in rows.parts]) if rows.parts else np.zeros(0)
-        q = np.concatenate([g, mu * w])
+        self.row_penalty = mu * w  # l1 weight of every nonlinear row in the model merit
+        q = np.concatenate([g, self.row_penalty[slacked]])
         box = radius * self.scale
         Av = tr.A @ v
         # a linear inequality row that no step inside the box can reach is redundant: leave it out
@@ -210,9 +214,14 @@ class Sqp:
                 | (tr.upper - Av <= reach * (1 + 1e-9) + 1e-9))
         self.kept_linear = np.flatnonzero(keep)
         Al = tr.A[self.kept_linear]
-        A = sp.bmat([[Al, None], [rows.J, -sp.identity(ns)]], format="csc") if ns else Al.tocsc()
+        if mr:
+            S = sp.csr_matrix((-np.ones(ns), (slacked, np.arange(ns))), shape=(mr, ns))
+            A = sp.bmat([[Al, sp.csr_matrix((Al.shape[0], ns)) if ns else None], [rows.J, S if ns else None]],
+                        format="csc")
+        else:
+            A = Al.tocsc()
         A.sort_indices()
-        l = np.concatenate([(tr.lower - Av)[keep], np.full(ns, -np.inf)])
+        l = np.concatenate([(tr.lower - Av)[keep], np.full(mr, -np.inf)])
         u = np.concatenate([(tr.upper - Av)[keep], -rows.c])
         lb = np.concatenate([-box, np.zeros(ns)])
         ub = np.concatenate([box, np.full(ns, np.inf)])
@@ -306,7 +315,7 @@ class Sqp:
             # model merit at the step
             Hd = qp.P_full()[:n, :n] @ d
             lin = rows.c + rows.J @ d if len(rows.c) else np.zeros(0)
-            model = J + g @ d + 0.5 * d @ Hd + float(qp.q[n:] @ np.maximum(lin, 0))
+            model = J + g @ d + 0.5 * d @ Hd + float(self.row_penalty @ np.maximum(lin, 0))
             predicted = phi - model
             v_try = v + d
             phi_t, J_t, V_t, vals_t = self.merit(v_try, mu)

@@ -30,11 +30,12 @@ def test_first_qp_is_convex_and_feasible(path: Path) -> None:
     P = qp.P_full()[:n, :n].toarray()
     assert np.allclose(P, P.T)
     assert np.linalg.eigvalsh(P).min() >= -1e-8 * max(1.0, np.abs(P).max())
-    # slack part: the rows after the linear ones are c + J d - s <= 0; pick s = max(c, 0) at d = 0
+    # the rows after the linear ones are c + J d (- s) <= 0, with a slack s only for rows violated at v;
+    # at d = 0, s = c on those rows is feasible
     x = np.zeros(qp.n)
     m_lin = len(sqp.kept_linear)
     c = -qp.u[m_lin:]
-    x[n:] = np.maximum(c, 0.0)
+    x[n:] = c[c > 0]
     if tr.linear_violation(v) <= 1e-9:
         assert qp.primal_residual(x) <= 1e-9
 

@@ -60,3 +60,11 @@ class Term(ABC):
         A term whose row set changes with v gives entering rows weight 0, so the merit stays continuous.
         """
         return np.ones(len(ids))
+
+    def thin(self, ids: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """The screened rows (``ids``, values at the iterate) that the QP needs; all by default.
+
+        A term whose neighbouring rows are near copies of each other may keep fewer: rows left
+        out still count in the merit, and one violated at a trial point enters the next QP.
+        """
+        return ids

@@ -71,6 +71,25 @@ class SeparationTerm(Term):
             return np.zeros(0, int), np.zeros(0)
         return np.concatenate(ids), np.concatenate(vals)
 
+    def thin(self, ids, values):
+        """Per pair, the grid times where the distance is locally smallest (c locally largest) and
+        their two neighbours: consecutive rows at 20 Hz are nearly parallel, and a QP full of
+        near-duplicate rows is degenerate (first-order solvers slow down by 10x and more)."""
+        if len(ids) < 3:
+            return ids
+        order = np.argsort(ids)
+        ids, values = ids[order], values[order]
+        pair, k = ids // _BIG, ids % _BIG
+        same_prev = np.r_[False, (pair[1:] == pair[:-1]) & (k[1:] == k[:-1] + 1)]
+        same_next = np.r_[same_prev[1:], False]
+        prev_v = np.r_[-np.inf, values[:-1]]
+        next_v = np.r_[values[1:], -np.inf]
+        peak = (~same_prev | (values >= prev_v)) & (~same_next | (values >= next_v))
+        keep = peak.copy()
+        keep[1:] |= peak[:-1] & same_prev[1:]
+        keep[:-1] |= peak[1:] & same_next[:-1]
+        return ids[keep]
+
     def linearize(self, v, ids):
         L, p = self.tr.layout, self.tr.basis.n_coefficients
         pair_of, k_of = ids // _BIG, ids % _BIG
