@@ -111,6 +111,19 @@ class SplineBasis:
             return B.tocsr()
         return (B @ self._dmaps[d]).tocsr()
 
+    def collocation_dense(self, tau: np.ndarray, d: int = 0) -> np.ndarray:
+        """Dense (len(tau), p) version of :meth:`collocation` (faster for many points and small p)."""
+        tau = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0, 1.0)
+        if d >= self.order:
+            return np.zeros((len(tau), self.n_coefficients))
+        t = self.knots[d:len(self.knots) - d] if d else self.knots
+        B = BSpline.design_matrix(tau, t, self.order - 1 - d, extrapolate=False).toarray()
+        return B if d == 0 else B @ self._dense_maps[d]
+
+    @cached_property
+    def _dense_maps(self) -> list[np.ndarray]:
+        return [m.toarray() for m in self._dmaps]
+
     def evaluate(self, coefficients: np.ndarray, tau: np.ndarray | float, d: int = 0) -> np.ndarray:
         """d-th derivative of the spline with ``coefficients`` at ``tau``."""
         return self.collocation(tau, d) @ np.asarray(coefficients, dtype=float)

@@ -375,7 +375,14 @@ class Sqp:
     def _second_order_correction(self, qp: QP, rows: _Rows, v: np.ndarray, d: np.ndarray, x0):
         c_new = []
         for term, ids in rows.parts:
-            c_new.append(term.linearize(v + d, ids).value)
+            all_ids, all_c = term.values(v + d)
+            pos = np.searchsorted(all_ids, ids)
+            found = (pos < len(all_ids)) & (all_ids[np.minimum(pos, len(all_ids) - 1)] == ids)
+            c = np.empty(len(ids))
+            c[found] = all_c[pos[found]]
+            if not found.all():  # rows past the trial's horizon: evaluate them directly
+                c[~found] = term.linearize(v + d, ids[~found]).value
+            c_new.append(c)
         c_new = np.concatenate(c_new)
         m_lin = len(self.kept_linear)
         u = qp.u.copy()

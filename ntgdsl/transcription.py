@@ -189,8 +189,8 @@ class Transcription:
         tau = np.where(parked, 1.0, (t - b[k]) / T[k])
         tau = np.clip(tau, 0.0, 1.0)
         C = L.coefficients(v)[gids[k]]  # (K, 2, p)
-        B0 = self.basis.collocation(tau, 0).toarray()
-        B1 = self.basis.collocation(tau, 1).toarray()
+        B0 = self.basis.collocation_dense(tau, 0)
+        B1 = self.basis.collocation_dense(tau, 1)
         pos = np.einsum("kp,kap->ka", B0, C)
         dp = np.einsum("kp,kap->ka", B1, C)
         dp[parked] = 0.0
