@@ -122,7 +122,9 @@ class SolverSettings(_Model):
         16, description="Facets of the regular polygon inscribed in each target circle that every control point "
         "of an action must lie in (the curve then stays in the circle at all times)."
     )
-    samples_per_segment: int = Field(16, description="Samples per segment for keep-out zones.")
+    samples_per_segment: int = Field(
+        16, description="Least number of keep-out samples per segment (more on long segments: about separation_rate per second)."
+    )
     separation_rate: float = Field(20.0, description="Absolute-time sample rate for separation and range [Hz].")
     time_limit: float | None = Field(None, description="Wall-clock limit on one solve [s].")
 
