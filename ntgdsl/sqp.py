@@ -165,7 +165,9 @@ class Sqp:
         """Largest single-row violation [m]."""
         return max([float(np.max(c, initial=0.0)) for _, c in vals] + [0.0])
 
-    def _rows(self, v: np.ndarray, vals: list) -> _Rows:
+    def _rows(self, v: np.ndarray, vals: list, radius: float) -> _Rows:
+        """Screened (and thinned) nonlinear rows at v, linearized; the screen widens with the trust radius."""
+        self.screen = self.screen_base + min(0.5 * radius, 30.0)
         rows, cols, data, cs, parts = [], [], [], [], []
         off = 0
         for ti, (term, (ids, c)) in enumerate(zip(self.tr.terms, vals)):
@@ -232,8 +234,7 @@ class Sqp:
         mu = self.settings.penalty if penalty is None else penalty
         radius = self.settings.trust_radius if trust_radius is None else trust_radius
         vals = self.violation_terms(v)
-        self.screen = self.screen_base + min(0.5 * radius, 30.0)
-        rows = self._rows(v, vals)
+        rows = self._rows(v, vals, radius)
         qp, _, _ = self._qp(v, mu, radius, rows)
         kinds = [self.tr.labels[i].kind for i in self.kept_linear]
         for term, ids in rows.parts:
@@ -289,8 +290,7 @@ class Sqp:
                 message = f"time limit {s.time_limit:g} s reached"
                 break
             tb = time.perf_counter()
-            self.screen = self.screen_base + min(0.5 * radius, 30.0)
-            rows = self._rows(v, vals)
+            rows = self._rows(v, vals, radius)
             qp, J0, g = self._qp(v, mu, radius, rows)
             tb = time.perf_counter() - tb
             try:

@@ -30,15 +30,33 @@ class _BoundaryTerm(Term):
             out.append((C[g] @ self.d_last, C[h] @ self.d_first, T[g], T[h]))
         return out
 
+    rows_per_pair: ClassVar[int]
+    what: ClassVar[str]
+
     def _cols(self, g, h):
         L = self.tr.layout
         return L.cols(g), L.cols(h)
+
+    def _emit(self, out: tuple[list, list, list], r: int, col_g, col_h, w_g: float, w_h: float) -> None:
+        """Append row r's entries w_g * d z'_g(1)/dC on col_g and w_h * d z'_h(0)/dC on col_h."""
+        cs = list(col_g[self.nz_last]) + list(col_h[self.nz_first])
+        vs = list(w_g * self.d_last[self.nz_last]) + list(w_h * self.d_first[self.nz_first])
+        out[0].extend([r] * len(cs))
+        out[1].extend(cs)
+        out[2].extend(vs)
+
+    def describe(self, v, row_id, value):
+        g, h = self.pairs[int(row_id) // self.rows_per_pair]
+        sg, sh = self.tr.timeline.segments[g], self.tr.timeline.segments[h]
+        return f"{self.kind.replace('_', ' ')}: {sg.robot} {self.what} jumps between {sg.name} and {sh.name}"
 
 
 class VelocityContinuityTerm(_BoundaryTerm):
     r"""``z'_g(1) T_h - z'_h(0) T_g = 0`` per axis (two rows each: <= 0 and >= 0); units [m s]."""
 
     kind: ClassVar[str] = "velocity_continuity"
+    rows_per_pair: ClassVar[int] = 4
+    what: ClassVar[str] = "velocity"
 
     def values(self, v):
         vals = []
@@ -50,33 +68,28 @@ class VelocityContinuityTerm(_BoundaryTerm):
     def linearize(self, v, ids):
         ends = self._ends(v)
         allv = self.values(v)[1]
-        rows, cols, data = [], [], []
+        out: tuple[list, list, list] = ([], [], [])
         for r, rid in enumerate(ids):
             k, rem = divmod(int(rid), 4)
-            ax, sign = divmod(rem, 2)
-            sign = -1.0 if sign else 1.0
+            ax, neg = divmod(rem, 2)
+            sign = -1.0 if neg else 1.0
             g, h = self.pairs[k]
             a, b, Tg, Th = ends[k]
             cg, ch = self._cols(g, h)
             xg, xh = (cg.x, ch.x) if ax == 0 else (cg.y, ch.y)
-            cs = list(xg[self.nz_last]) + list(xh[self.nz_first]) + [ch.T, cg.T]
-            vs = list(sign * Th * self.d_last[self.nz_last]) + list(-sign * Tg * self.d_first[self.nz_first]) + [sign * a[ax], -sign * b[ax]]
-            rows += [r] * len(cs)
-            cols += cs
-            data += vs
-        return Linearization(ids, allv[ids], np.array(rows, int), np.array(cols, int), np.array(data))
-
-    def describe(self, v, row_id, value):
-        k = int(row_id) // 4
-        g, h = self.pairs[k]
-        sg, sh = self.tr.timeline.segments[g], self.tr.timeline.segments[h]
-        return f"velocity continuity: {sg.robot} velocity jumps between {sg.name} and {sh.name}"
+            self._emit(out, r, xg, xh, sign * Th, -sign * Tg)
+            out[0].extend([r, r])
+            out[1].extend([ch.T, cg.T])
+            out[2].extend([sign * a[ax], -sign * b[ax]])
+        return Linearization(ids, allv[ids], np.array(out[0], int), np.array(out[1], int), np.array(out[2]))
 
 
 class HeadingContinuityTerm(_BoundaryTerm):
     r"""Heading continuity of a unicycle: ``cross(z'_g(1), z'_h(0)) = 0`` (two rows) and ``-dot <= 0``."""
 
     kind: ClassVar[str] = "heading_continuity"
+    rows_per_pair: ClassVar[int] = 3
+    what: ClassVar[str] = "heading"
 
     def values(self, v):
         vals = []
@@ -88,7 +101,7 @@ class HeadingContinuityTerm(_BoundaryTerm):
     def linearize(self, v, ids):
         ends = self._ends(v)
         allv = self.values(v)[1]
-        rows, cols, data = [], [], []
+        out: tuple[list, list, list] = ([], [], [])
         for r, rid in enumerate(ids):
             k, kind = divmod(int(rid), 3)
             g, h = self.pairs[k]
@@ -101,15 +114,5 @@ class HeadingContinuityTerm(_BoundaryTerm):
             else:
                 ga, gb = -b, -a
             for axis, (colg, colh) in enumerate(((cg.x, ch.x), (cg.y, ch.y))):
-                cs = list(colg[self.nz_last]) + list(colh[self.nz_first])
-                vs = list(ga[axis] * self.d_last[self.nz_last]) + list(gb[axis] * self.d_first[self.nz_first])
-                rows += [r] * len(cs)
-                cols += cs
-                data += vs
-        return Linearization(ids, allv[ids], np.array(rows, int), np.array(cols, int), np.array(data))
-
-    def describe(self, v, row_id, value):
-        k = int(row_id) // 3
-        g, h = self.pairs[k]
-        sg, sh = self.tr.timeline.segments[g], self.tr.timeline.segments[h]
-        return f"heading continuity: {sg.robot} heading jumps between {sg.name} and {sh.name}"
+                self._emit(out, r, colg, colh, ga[axis], gb[axis])
+        return Linearization(ids, allv[ids], np.array(out[0], int), np.array(out[1], int), np.array(out[2]))
