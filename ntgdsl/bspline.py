@@ -112,13 +112,82 @@ class SplineBasis:
         return (B @ self._dmaps[d]).tocsr()
 
     def collocation_dense(self, tau: np.ndarray, d: int = 0) -> np.ndarray:
-        """Dense (len(tau), p) version of :meth:`collocation` (faster for many points and small p)."""
+        """Dense (len(tau), p) version of :meth:`collocation` (the fast path for many points)."""
+        return self.collocations(tau, (d,))[0]
+
+    def collocations(self, tau: np.ndarray, orders: tuple[int, ...] = (0, 1)) -> list[np.ndarray]:
+        """Dense (len(tau), p) matrices of several tau-derivatives at once, from the polynomial pieces.
+
+        Each knot interval j carries a (k, p) matrix of power-basis coefficients in
+        u = tau - j / l (:attr:`_pieces`): a row costs one small matrix product and the
+        powers of u are shared by all orders (no de Boor recursion).
+        """
         tau = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0, 1.0)
-        if d >= self.order:
-            return np.zeros((len(tau), self.n_coefficients))
-        t = self.knots[d:len(self.knots) - d] if d else self.knots
-        B = BSpline.design_matrix(tau, t, self.order - 1 - d, extrapolate=False).toarray()
-        return B if d == 0 else B @ self._dense_maps[d]
+        l, k, p = self.intervals, self.order, self.n_coefficients
+        j = np.minimum((tau * l).astype(np.intp), l - 1)
+        u = tau - j / l
+        U = np.empty((len(tau), k))
+        U[:, 0] = 1.0
+        for r in range(1, k):
+            U[:, r] = U[:, r - 1] * u
+        rows = np.arange(len(tau))
+        out = []
+        for d in orders:
+            if d >= k:
+                out.append(np.zeros((len(tau), p)))
+                continue
+            # all intervals at once, then each row picks its own: cheaper than masking for small l
+            full = (U[:, : k - d] @ self._pieces_flat[d]).reshape(len(tau), l, p)
+            out.append(full[rows, j])
+        return out
+
+    def curve_pieces(self, coefficients: np.ndarray) -> np.ndarray:
+        """Power-basis coefficients of splines: (..., p) coefficients -> (..., l, k) per knot interval,
+        in u = tau - j / l (lowest power first)."""
+        return np.einsum("jrp,...p->...jr", self._pieces[0], coefficients)
+
+    def evaluate_pieces(self, pieces: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Value and first tau-derivative of curves given by :meth:`curve_pieces`.
+
+        ``pieces`` is (K, ..., l, k): row i is evaluated at ``tau[i]`` (clipped to [0, 1]), which
+        costs O(k) per point and axis instead of the O(k p) of a basis row.
+        """
+        tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+        l, k = self.intervals, self.order
+        j = np.minimum((tau * l).astype(np.intp), l - 1)
+        u = tau - j / l
+        K = len(tau)
+        sel = np.moveaxis(pieces, -2, 1)[np.arange(K), j]
+        # sel: (K, ..., k); Horner for the value and the derivative together
+        val = sel[..., k - 1].copy()
+        der = np.zeros_like(val)
+        uu = u.reshape((K,) + (1,) * (val.ndim - 1))
+        for r in range(k - 2, -1, -1):
+            der = der * uu + val
+            val = val * uu + sel[..., r]
+        return val, der
+
+    @cached_property
+    def _pieces_flat(self) -> list[np.ndarray]:
+        """(k - d, l p) views of :attr:`_pieces` for one product over all intervals."""
+        return [M.transpose(1, 0, 2).reshape(M.shape[1], -1).copy() for M in self._pieces]
+
+    @cached_property
+    def _pieces(self) -> list[np.ndarray]:
+        """Per derivative d: (l, k - d, p) power-basis coefficients of every basis function on every interval."""
+        l, k = self.intervals, self.order
+        base = np.empty((l, k, self.n_coefficients))
+        for j in range(l):
+            # k interior nodes determine the degree k - 1 piece exactly
+            u = (np.arange(k) + 0.5) / (k * l)
+            B = BSpline.design_matrix(j / l + u, self.knots, k - 1, extrapolate=False).toarray()
+            base[j] = np.linalg.solve(np.vander(u, k, increasing=True), B)
+        pieces = [base]
+        for _ in range(1, k):
+            prev = pieces[-1]
+            r = np.arange(1, prev.shape[1])
+            pieces.append(prev[:, 1:, :] * r[None, :, None])
+        return pieces
 
     @cached_property
     def _dense_maps(self) -> list[np.ndarray]:

@@ -86,10 +86,12 @@ def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
     for ri, robot in enumerate(m.robots):
         zones = [(np.asarray(z.center, dtype=float), z.radius + robot.safety_radius + 2.0) for z in m.zones]
         here = np.asarray(robot.start, dtype=float)
-        for g in tr.timeline.robot_segments[ri]:
+        for k, g in enumerate(tr.timeline.robot_segments[ri]):
             if tr.timeline.segments[g].kind == "transit":
                 entry, exit_ = places[g + 1]
-                out[g] = detour(here, entry, zones)
+                # leave the start as the model must (a unicycle along its heading), then go straight
+                lead = MODELS[robot.dynamics].departure(robot, entry) if k == 0 else []
+                out[g] = [here] + lead[:-1] + detour(lead[-1], entry, zones) if lead else detour(here, entry, zones)
                 here = exit_
     return out
 
@@ -128,7 +130,7 @@ def initial_guess(tr: Transcription) -> np.ndarray:
     """NLP variables ``v`` of the starting point."""
     L, basis = tr.layout, tr.basis
     v = np.zeros(L.n)
-    v[L.T_slice] = initial_durations(tr)
+    v[L.T_slice] = tr.reference_durations if len(tr.reference_durations) else initial_durations(tr)
     places = _places(tr)
     paths = _paths(tr)
     gr = basis.greville

@@ -145,6 +145,10 @@ class Sqp:
         self._absA = abs(tr.A).tocsr()
         self._eq = tr.lower == tr.upper
         self.kept_linear = np.arange(len(tr.lower))
+        H = tr.cost_derivatives(np.ones(L.n))[2]
+        # position of every diagonal entry in the data of the (fixed-pattern, sorted) upper-triangle Hessian
+        self._diag = H.indptr[1:] - 1
+        assert np.array_equal(H.indices[self._diag], np.arange(L.n)), "Hessian pattern lacks its diagonal"
         self.screen_base = max(tr.mission.mission.separation, 5.0)
         self.screen = self.screen_base
 
@@ -198,13 +202,11 @@ class Sqp:
         slacked = np.flatnonzero(rows.c > 0)
         n, ns, mr = tr.layout.n, len(slacked), rows.J.shape[0]
         J0, g, H = tr.cost_derivatives(v)
-        H = H.tocoo()
-        hr, hc, hv = [H.row], [H.col], [H.data]
-        hr.append(np.arange(n)); hc.append(np.arange(n)); hv.append(np.full(n, self.eps_prox))
-        P = sp.csc_matrix((np.concatenate(hv), (np.concatenate(hr), np.concatenate(hc))), shape=(n + ns, n + ns))
-        P.sum_duplicates()
-        P = sp.triu(P, format="csc")
-        P.sort_indices()
+        # the Hessian's upper-triangle pattern holds the diagonal: add the proximal term in place,
+        # and give the slack columns empty columns
+        H.data[self._diag] += self.eps_prox
+        P = sp.csc_matrix((H.data, H.indices, np.concatenate([H.indptr, np.full(ns, H.indptr[-1])])),
+                          shape=(n + ns, n + ns))
         w = np.concatenate([term.weights(v, ids) for term, ids in rows.parts]) if rows.parts else np.zeros(0)
         self.row_penalty = mu * w  # l1 weight of every nonlinear row in the model merit
         q = np.concatenate([g, self.row_penalty[slacked]])
@@ -215,13 +217,12 @@ class Sqp:
         keep = (self._eq | (Av - tr.lower <= reach * (1 + 1e-9) + 1e-9)
                 | (tr.upper - Av <= reach * (1 + 1e-9) + 1e-9))
         self.kept_linear = np.flatnonzero(keep)
-        Al = tr.A[self.kept_linear]
-        if mr:
-            S = sp.csr_matrix((-np.ones(ns), (slacked, np.arange(ns))), shape=(mr, ns))
-            A = sp.bmat([[Al, sp.csr_matrix((Al.shape[0], ns)) if ns else None], [rows.J, S if ns else None]],
-                        format="csc")
-        else:
-            A = Al.tocsc()
+        Al = tr.A[self.kept_linear].tocoo()
+        Jn = rows.J.tocoo()
+        ml = Al.shape[0]
+        A = sp.csc_matrix((np.concatenate([Al.data, Jn.data, -np.ones(ns)]),
+                           (np.concatenate([Al.row, Jn.row + ml, slacked + ml]),
+                            np.concatenate([Al.col, Jn.col, n + np.arange(ns)]))), shape=(ml + mr, n + ns))
         A.sort_indices()
         l = np.concatenate([(tr.lower - Av)[keep], np.full(mr, -np.inf)])
         u = np.concatenate([(tr.upper - Av)[keep], -rows.c])
@@ -313,9 +314,10 @@ class Sqp:
             fails = 0
             d, slack = res.x[:n], np.maximum(res.x[n:], 0.0)
             # model merit at the step
-            Hd = qp.P_full()[:n, :n] @ d
+            Pd = qp.P[:n, :n]
+            dHd = 2.0 * d @ (Pd @ d) - float(Pd.diagonal() @ d**2)  # d' P d from the upper triangle
             lin = rows.c + rows.J @ d if len(rows.c) else np.zeros(0)
-            model = J + g @ d + 0.5 * d @ Hd + float(self.row_penalty @ np.maximum(lin, 0))
+            model = J + g @ d + 0.5 * dHd + float(self.row_penalty @ np.maximum(lin, 0))
             predicted = phi - model
             v_try = v + d
             phi_t, J_t, V_t, vals_t = self.merit(v_try, mu)
@@ -324,9 +326,10 @@ class Sqp:
             step = float(np.max(np.abs(d) / self.scale)) if n else 0.0
             # rows violated at the trial but not in this QP: watch them from now on
             new_rows = self._grow_sticky(rows, vals, vals_t)
-            if ratio < self.eta_good and not new_rows and len(rows.c) and predicted > 0:
+            if ratio <= self.eta_accept and not new_rows and len(rows.c) and predicted > 0:
                 # second-order correction (Nocedal & Wright 18.3): the same QP with the constraint values
-                # at the trial point, which pulls the step back onto curved constraints
+                # at the trial point, which pulls the step back onto curved constraints; only for a step
+                # that would be rejected (on an acceptable one it cost a QP and saved no iteration)
                 soc = self._second_order_correction(qp, rows, v, d, x_prev)
                 if soc is not None:
                     d2, res2 = soc

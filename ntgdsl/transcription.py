@@ -96,6 +96,8 @@ class Transcription:
     terms: list = field(default_factory=list)
     speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
     """Speed bound of each robot [m/s]."""
+    reference_durations: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Segment durations of the initial guess [s]: fixed scales that express nonlinear rows in metres."""
 
     @property
     def timeline(self) -> Timeline:
@@ -176,8 +178,9 @@ class Transcription:
         """Position of a robot at absolute times ``t`` [s] and what it depends on.
 
         Returns a dict with ``p`` (K, 2) [m], ``dp`` (K, 2) tau-derivative [m], ``seg`` (K,)
-        gid of the segment (the last one when parked), ``tau`` (K,), ``parked`` (K,) bool
-        (after the robot's last segment it stays at its final position).
+        gid of the segment (the last one when parked), ``local`` (K,) its index among the robot's
+        segments, ``tau`` (K,), ``parked`` (K,) bool (after the robot's last segment it stays at its
+        final position), ``T`` and ``gids``: the robot's durations [s] and segment ids.
         """
         L = self.layout
         gids = np.asarray(self.timeline.robot_segments[robot_index])
@@ -188,14 +191,10 @@ class Transcription:
         parked = t >= b[-1]
         tau = np.where(parked, 1.0, (t - b[k]) / T[k])
         tau = np.clip(tau, 0.0, 1.0)
-        C = L.coefficients(v)[gids[k]]  # (K, 2, p)
-        B0 = self.basis.collocation_dense(tau, 0)
-        B1 = self.basis.collocation_dense(tau, 1)
-        pos = np.einsum("kp,kap->ka", B0, C)
-        dp = np.einsum("kp,kap->ka", B1, C)
+        pieces = self.basis.curve_pieces(L.coefficients(v)[gids])  # (segments of the robot, 2, l, k)
+        pos, dp = self.basis.evaluate_pieces(pieces[k], tau)
         dp[parked] = 0.0
-        return {"p": pos, "dp": dp, "seg": gids[k], "local": k, "tau": tau, "parked": parked, "B0": B0,
-                "T": T, "gids": gids}
+        return {"p": pos, "dp": dp, "seg": gids[k], "local": k, "tau": tau, "parked": parked, "T": T, "gids": gids}
 
     def linear_violation(self, v: np.ndarray) -> float:
         """Largest violation of the linear rows."""
@@ -321,6 +320,9 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
     speed = np.array([MODELS[r.dynamics].speed_bound(r) for r in mission.robots])
     tr = Transcription(mission, network, basis, L, A, np.concatenate(rows.lower), np.concatenate(rows.upper),
                        labels, speed=speed)
+    from ntgdsl.initial_guess import initial_durations
+
+    tr.reference_durations = initial_durations(tr)
     tr.terms = build_terms(tr)
     log.debug("transcribed %s: %d variables, %d linear rows, %d terms", mission.name, L.n, A.shape[0], len(tr.terms))
     return tr

@@ -54,3 +54,80 @@ def test_qp_command_bad_file_exits_2(tmp_path) -> None:
     r = CliRunner().invoke(app, ["qp", str(f)])
     assert r.exit_code == 2
     assert "not valid TOML" in (r.stderr if hasattr(r, "stderr") else r.output)
+
+
+# --------------------------------------------------------------------------- row selection and scaling
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra import numpy as hnp  # noqa: E402
+
+from ntgdsl.terms.separation import SeparationTerm  # noqa: E402
+from tests import missions as small  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def paper_transcription(paper_mission_path):
+    return ntgdsl.transcribe(ntgdsl.load_mission(paper_mission_path))
+
+
+@settings(max_examples=60)
+@given(levels=hnp.arrays(np.float64, st.integers(3, 12), elements=st.floats(-30, 5, allow_nan=False)),
+       runs=st.lists(st.integers(1, 8), min_size=12, max_size=12),
+       noise=hnp.arrays(np.float64, 96, elements=st.floats(-1e-11, 1e-11)))
+def test_separation_thinning_ignores_rounding_noise(paper_transcription, levels, runs, noise) -> None:
+    """Which separation rows enter the QP must not depend on the last bits of the positions: a distance
+    profile made of plateaus (robots at rest) keeps the same rows when 1e-11 m of noise is added, and
+    every kept row is a local maximum of c up to that noise, or next to one."""
+    term = next(t for t in paper_transcription.terms if isinstance(t, SeparationTerm))
+    values = np.repeat(levels, runs[: len(levels)])
+    ids = np.arange(len(values))  # one pair, consecutive grid times
+    kept = term.thin(ids, values)
+    assert np.array_equal(kept, term.thin(ids, values + noise[: len(values)]))
+    assert np.argmax(values) in kept
+    tol = 1e-9 * (1 + np.abs(values))
+    peak = (values >= np.r_[-np.inf, values[:-1]] - tol) & (values >= np.r_[values[1:], -np.inf] - tol)
+    near_peak = peak | np.r_[peak[1:], False] | np.r_[False, peak[:-1]]
+    assert set(kept) == set(ids[near_peak])
+
+
+def test_velocity_continuity_rows_are_in_metres() -> None:
+    """At T = T_ref the double integrator's velocity-continuity row is the velocity jump [m/s], measured with
+    scipy on the two segments, times sqrt(T_g T_h) [s]: a position mismatch in metres like every other row."""
+    from scipy.interpolate import BSpline
+
+    from ntgdsl.terms.boundary import VelocityContinuityTerm
+
+    tr = ntgdsl.transcribe(small.load("di_two_targets"))
+    term = next(t for t in tr.terms if isinstance(t, VelocityContinuityTerm))
+    rng = np.random.default_rng(0)
+    v = initial_guess(tr) + rng.normal(0.0, 0.5, tr.layout.n)
+    v[tr.layout.T_slice] = tr.reference_durations
+    ids, c = term.values(v)
+    for k, (g, h) in enumerate(term.pairs):
+        cg, ch = tr.layout.cols(g), tr.layout.cols(h)
+        Tg, Th = v[cg.T], v[ch.T]
+        for axis, (a, b) in enumerate(((cg.x, ch.x), (cg.y, ch.y))):
+            end = BSpline(tr.basis.knots, v[a], tr.basis.order - 1).derivative()(1.0) / Tg
+            start = BSpline(tr.basis.knots, v[b], tr.basis.order - 1).derivative()(0.0) / Th
+            jump = (end - start) * np.sqrt(Tg * Th)
+            np.testing.assert_allclose(c[4 * k + 2 * axis], jump, rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(c[4 * k + 2 * axis + 1], -jump, rtol=1e-9, atol=1e-9)
+
+
+def test_unicycle_initial_guess_leaves_along_its_heading_at_speed() -> None:
+    """A unicycle heading away from its first target (pi from the direction to it) starts the SQP moving
+    along start_heading at least at min_speed: a straight line to the target, projected onto the
+    start-heading rows, would start at zero speed, where the min-speed rows cannot be linearised usefully."""
+    from ntgdsl.dynamics.unicycle import Unicycle
+
+    text = small.unicycle_zone().replace("start_heading = 0.3", "start_heading = 3.0")
+    tr = ntgdsl.transcribe(ntgdsl.loads_mission(text, source="<heading away>"))
+    v = Sqp(tr).project(initial_guess(tr))
+    robot = tr.mission.robots[0]
+    c = tr.layout.cols(tr.timeline.robot_segments[0][0])
+    d1 = tr.basis.collocation_dense(np.array([0.0]), 1)[0]
+    vel = np.array([d1 @ v[c.x], d1 @ v[c.y]]) / v[c.T]
+    assert np.hypot(*vel) >= Unicycle.min_speed(robot)
+    assert abs(np.arctan2(vel[1], vel[0]) - 3.0) <= 1e-9
+    sol = ntgdsl.solve(tr.mission, "piqp")
+    assert sol.converged, (sol.result.message, sol.result.violations[:3])

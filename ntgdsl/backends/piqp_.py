@@ -44,6 +44,9 @@ class PiqpBackend(QPBackend):
         s.compute_timings = True
         s.eps_abs = self.tolerance
         s.eps_rel = self.tolerance
+        # the duality-gap test defaults to 1e-8 / 1e-9 whatever eps_abs says: make it agree
+        s.eps_duality_gap_abs = self.tolerance
+        s.eps_duality_gap_rel = self.tolerance
         s.max_iter = 500
         t0 = time.perf_counter()
         try:

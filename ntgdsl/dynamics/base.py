@@ -184,6 +184,15 @@ class FlatModel(ABC):
         """Fraction of the speed bound used by the straight-line initial guess."""
         return 0.7
 
+    @classmethod
+    def departure(cls, robot: Robot, towards: np.ndarray) -> list[np.ndarray]:
+        """Points [m] the initial guess flies through after the start, on its way to ``towards``.
+
+        Empty for models that can leave in any direction; a model with a prescribed start direction
+        returns a path that leaves along it.
+        """
+        return []
+
 
 class SpeedBoundedModel(FlatModel):
     """A model with a bound on the speed norm, ``max_speed`` [m/s], and a smooth velocity.

@@ -43,6 +43,37 @@ class Unicycle(SpeedBoundedModel):
         return out
 
     @classmethod
+    def departure(cls, robot: Robot, towards: np.ndarray) -> list[np.ndarray]:
+        """For a goal behind the start heading: an arc of one turning radius v_max / omega_max [m]
+        from ``start_heading``, turning towards ``towards`` until aimed at it (at most half a circle),
+        in steps of 15 degrees; nothing for a goal ahead.
+
+        A straight line to the first target, projected onto the start-heading rows, starts at zero
+        speed, where the min-speed rows linearise to 0 >= (v_min T)^2; and a sharp reversal asks the
+        first knot interval for a turn no quintic can fly within the turn-rate bound.
+        """
+        th = robot.start_heading or 0.0
+        R = cls.speed_bound(robot) / float(robot.max_turn_rate)
+        p0 = np.asarray(robot.start, dtype=float)
+        h = np.array([math.cos(th), math.sin(th)])
+        to = np.asarray(towards, dtype=float) - p0
+        if h @ to > 0:  # the goal is ahead: the straight line projects onto the heading at a positive speed
+            return []
+        side = 1.0 if h[0] * to[1] - h[1] * to[0] >= 0 else -1.0  # turn left if the goal is on the left
+        centre = p0 + side * R * np.array([-h[1], h[0]])
+        step = math.pi / 12
+        pts: list[np.ndarray] = []
+        for i in range(1, 13):
+            phi = th + side * i * step
+            p = centre - side * R * np.array([-math.sin(phi), math.cos(phi)])
+            goal = math.atan2(*(np.asarray(towards) - p)[::-1])
+            miss = (goal - phi + math.pi) % (2 * math.pi) - math.pi  # signed, in (-pi, pi]
+            if side * miss <= 0:  # aimed at the goal (or past it): leave the arc here
+                break
+            pts.append(p)
+        return pts
+
+    @classmethod
     def min_speed(cls, robot: Robot) -> float:
         """Least speed [m/s]: ``min_speed``, default 0.2 ``max_speed``."""
         return float(robot.min_speed if robot.min_speed is not None else 0.2 * cls.speed_bound(robot))

@@ -21,6 +21,11 @@ class _BoundaryTerm(Term):
         D = tr.basis.derivative_control_map(1).toarray()
         self.d_last, self.d_first = D[-1], D[0]
         self.nz_last, self.nz_first = np.flatnonzero(D[-1]), np.flatnonzero(D[0])
+        Tref = tr.reference_durations
+        # per pair sqrt(T_g T_h) [s] of the initial guess: rows scale like v T_g T_h (velocity) or
+        # (v T)^2 (heading), and dividing by it expresses them as a position mismatch [m]
+        self.t_ref = np.array([np.sqrt(Tref[g] * Tref[h]) for g, h in self.pairs])
+        self.v_ref = float(tr.speed[robot_index])
 
     def _ends(self, v):
         C = self.tr.layout.coefficients(v)
@@ -52,7 +57,8 @@ class _BoundaryTerm(Term):
 
 
 class VelocityContinuityTerm(_BoundaryTerm):
-    r"""``z'_g(1) T_h - z'_h(0) T_g = 0`` per axis (two rows each: <= 0 and >= 0); units [m s]."""
+    r"""``(z'_g(1) T_h - z'_h(0) T_g) / sqrt(T_g^ref T_h^ref) = 0`` per axis (two rows each: <= 0 and
+    >= 0): a velocity jump times the segment time, in metres."""
 
     kind: ClassVar[str] = "velocity_continuity"
     rows_per_pair: ClassVar[int] = 4
@@ -60,8 +66,8 @@ class VelocityContinuityTerm(_BoundaryTerm):
 
     def values(self, v):
         vals = []
-        for a, b, Tg, Th in self._ends(v):
-            e = a * Th - b * Tg
+        for (a, b, Tg, Th), s in zip(self._ends(v), self.t_ref):
+            e = (a * Th - b * Tg) / s
             vals += [e[0], -e[0], e[1], -e[1]]
         return np.arange(len(vals)), np.array(vals)
 
@@ -77,6 +83,7 @@ class VelocityContinuityTerm(_BoundaryTerm):
             a, b, Tg, Th = ends[k]
             cg, ch = self._cols(g, h)
             xg, xh = (cg.x, ch.x) if ax == 0 else (cg.y, ch.y)
+            sign = sign / self.t_ref[k]
             self._emit(out, r, xg, xh, sign * Th, -sign * Tg)
             out[0].extend([r, r])
             out[1].extend([ch.T, cg.T])
@@ -85,7 +92,8 @@ class VelocityContinuityTerm(_BoundaryTerm):
 
 
 class HeadingContinuityTerm(_BoundaryTerm):
-    r"""Heading continuity of a unicycle: ``cross(z'_g(1), z'_h(0)) = 0`` (two rows) and ``-dot <= 0``."""
+    r"""Heading continuity of a unicycle: ``cross(z'_g(1), z'_h(0)) = 0`` (two rows) and ``-dot <= 0``,
+    divided by ``v_max sqrt(T_g^ref T_h^ref)`` (~ |z'|): a heading jump times the distance flown, in metres."""
 
     kind: ClassVar[str] = "heading_continuity"
     rows_per_pair: ClassVar[int] = 3
@@ -93,9 +101,9 @@ class HeadingContinuityTerm(_BoundaryTerm):
 
     def values(self, v):
         vals = []
-        for a, b, _, _ in self._ends(v):
-            cr = a[0] * b[1] - a[1] * b[0]
-            vals += [cr, -cr, -(a @ b)]
+        for (a, b, _, _), s in zip(self._ends(v), self.v_ref * self.t_ref):
+            cr = (a[0] * b[1] - a[1] * b[0]) / s
+            vals += [cr, -cr, -(a @ b) / s]
         return np.arange(len(vals)), np.array(vals)
 
     def linearize(self, v, ids):
@@ -113,6 +121,7 @@ class HeadingContinuityTerm(_BoundaryTerm):
                 ga, gb = s * np.array([b[1], -b[0]]), s * np.array([-a[1], a[0]])
             else:
                 ga, gb = -b, -a
+            ga, gb = ga / (self.v_ref * self.t_ref[k]), gb / (self.v_ref * self.t_ref[k])
             for axis, (colg, colh) in enumerate(((cg.x, ch.x), (cg.y, ch.y))):
                 self._emit(out, r, colg, colh, ga[axis], gb[axis])
         return Linearization(ids, allv[ids], np.array(out[0], int), np.array(out[1], int), np.array(out[2]))

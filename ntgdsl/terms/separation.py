@@ -37,6 +37,7 @@ class SeparationTerm(Term):
         sp = tr.speed
         self.delta = np.array([(sp[i] + sp[j]) * self.dt / 2 for i, j in self.pairs])
         self.distance = distance
+        self._cache = None
 
     def _horizon(self, v) -> float:
         T = v[self.tr.layout.T_slice]
@@ -58,9 +59,19 @@ class SeparationTerm(Term):
     def _bound(self):
         return self.distance + self.sign * self.delta  # per pair: d + delta, or R - delta
 
+    def _at(self, v, K: int) -> list[dict]:
+        """Every robot's :meth:`Transcription.positions` on the grid k dt, k < K (cached for the last v)."""
+        c = self._cache
+        if c is not None and c[1] >= K and np.array_equal(c[0], v):
+            return c[2]
+        t = np.arange(K) * self.dt
+        info = [self.tr.positions(v, r, t) for r in range(len(self.tr.mission.robots))]
+        self._cache = (v.copy(), K, info)
+        return info
+
     def values(self, v):
         t = self._grid(v)
-        pos = [self.tr.positions(v, r, t)["p"] for r in range(len(self.tr.mission.robots))]
+        pos = [info["p"] for info in self._at(v, len(t))]
         ids, vals = [], []
         bound = self._bound()
         for k, (i, j) in enumerate(self.pairs):
@@ -84,7 +95,10 @@ class SeparationTerm(Term):
         same_next = np.r_[same_prev[1:], False]
         prev_v = np.r_[-np.inf, values[:-1]]
         next_v = np.r_[values[1:], -np.inf]
-        peak = (~same_prev | (values >= prev_v)) & (~same_next | (values >= next_v))
+        # ties within rounding count as peaks, so a plateau (robots at rest) is kept whole whichever
+        # way the positions were rounded: the row set must not depend on 1e-12 m of noise
+        tol = 1e-9 * (1.0 + np.abs(values))
+        peak = (~same_prev | (values >= prev_v - tol)) & (~same_next | (values >= next_v - tol))
         keep = peak.copy()
         keep[1:] |= peak[:-1] & same_prev[1:]
         keep[:-1] |= peak[1:] & same_next[:-1]
@@ -93,14 +107,14 @@ class SeparationTerm(Term):
     def linearize(self, v, ids):
         L, p = self.tr.layout, self.tr.basis.n_coefficients
         pair_of, k_of = ids // _BIG, ids % _BIG
-        t_all = k_of * self.dt
         bound = self._bound()
         rows, cols, vals, value = [], [], [], np.empty(len(ids))
+        grid = self._at(v, max(len(self._grid(v)), int(k_of.max(initial=0)) + 1))
         for pk in np.unique(pair_of):
             sel = np.flatnonzero(pair_of == pk)
             i, j = self.pairs[pk]
-            t = t_all[sel]
-            Pi, Pj = self.tr.positions(v, i, t), self.tr.positions(v, j, t)
+            kk = k_of[sel]
+            Pi, Pj = ({key: (a if key in ("T", "gids") else a[kk]) for key, a in grid[r].items()} for r in (i, j))
             d = Pi["p"] - Pj["p"]
             dist = np.hypot(d[:, 0], d[:, 1])
             nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
@@ -110,7 +124,7 @@ class SeparationTerm(Term):
                 g = info["seg"]
                 base = g * 2 * p
                 n = len(sel)
-                B0 = info["B0"]
+                B0 = self.tr.basis.collocation_dense(info["tau"], 0)
                 c_cols = base[:, None] + np.arange(2 * p)[None, :]
                 c_vals = s * np.concatenate([nrm[:, :1] * B0, nrm[:, 1:] * B0], axis=1)
                 # durations of this robot: l < local -> -dp/T, l == local -> -tau dp/T, later -> 0 (kept, pattern)

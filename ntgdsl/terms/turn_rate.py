@@ -44,7 +44,10 @@ class TurnRateTerm(Term):
     terms are polynomials in tau of degree 2(k - 2); their Bernstein coefficients are bilinear in
     the spline coefficients (product formula), and requiring every Bernstein coefficient of
     :math:`f_\pm` to be >= 0 makes :math:`f_\pm \ge 0` on the whole interval (Bernstein polynomials
-    are nonnegative and sum to one). Rows: ``-F_k <= 0``; units [m^2] per tau^3.
+    are nonnegative and sum to one). Rows: ``-F_k / (v_max T_ref) <= 0`` in metres (T_ref: the
+    segment's duration in the initial guess; a fixed positive scale, so the constraint is unchanged,
+    but its violation weighs like the others' in the l1 merit: with unscaled [m^2] rows the SQP took
+    227 iterations on ``unicycle_patrol`` and OSQP did not converge in 300).
     """
 
     kind: ClassVar[str] = "turn_rate"
@@ -80,6 +83,12 @@ class TurnRateTerm(Term):
                                                           indexing="ij"))
         self.g, self.j, self.s, self.k = g, j, sgn, kk
         self.ids = np.arange(len(g))
+        self.speed_ref = float(tr.speed[robot_index])
+
+    def _unit(self, g: np.ndarray) -> np.ndarray:
+        """Per row 1 / (v_max T_ref): F ~ T |z'|^2 (omega_max - theta_dot) with |z'| ~ v T, so F / (v T)
+        ~ v T^2 (omega_max - theta_dot) is the lateral drift [m] a turn-rate excess would cause."""
+        return 1.0 / (self.speed_ref * self.tr.reference_durations[g])
 
     def _coeffs(self, v, ids):
         C = self.tr.layout.coefficients(v)
@@ -98,7 +107,7 @@ class TurnRateTerm(Term):
 
     def values(self, v):
         g, M1, M2, ax, ay, bx, by, T = self._coeffs(v, self.ids)
-        return self.ids, self._value(ax, ay, bx, by, T, self.ids)[0]
+        return self.ids, self._value(ax, ay, bx, by, T, self.ids)[0] * self._unit(g)
 
     def linearize(self, v, ids):
         g, M1, M2, ax, ay, bx, by, T = self._coeffs(v, ids)
@@ -116,8 +125,9 @@ class TurnRateTerm(Term):
         K = len(ids)
         base = g * 2 * p
         cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
-        vals = np.concatenate([dx, dy, dT[:, None]], axis=1)
-        return Linearization(ids, val, np.repeat(np.arange(K), 2 * p + 1), cols.ravel(), vals.ravel())
+        u = self._unit(g)
+        vals = np.concatenate([dx, dy, dT[:, None]], axis=1) * u[:, None]
+        return Linearization(ids, val * u, np.repeat(np.arange(K), 2 * p + 1), cols.ravel(), vals.ravel())
 
     def describe(self, v, row_id, value):
         seg = self.tr.timeline.segments[self.g[row_id]]
@@ -130,7 +140,7 @@ class MinSpeedTerm(TurnRateTerm):
 
     Sufficient condition: every Bernstein coefficient S_k of ``x'^2 + y'^2`` (degree 2(k - 2)) is at
     least ``(v_min T)^2`` (Bernstein polynomials are nonnegative and sum to one). Rows
-    ``(v_min T)^2 - S_k <= 0``, units [m^2] per tau^2; nonconvex, linearized by the SQP.
+    ``((v_min T)^2 - S_k) / (v_max T_ref) <= 0`` in metres; nonconvex, linearized by the SQP.
     """
 
     kind: ClassVar[str] = "min_speed"
@@ -152,7 +162,7 @@ class MinSpeedTerm(TurnRateTerm):
 
     def values(self, v):
         g, M1, ax, ay, T, Ws, sq = self._sq(v, self.ids)
-        return self.ids, (self.vmin * T) ** 2 - sq
+        return self.ids, ((self.vmin * T) ** 2 - sq) * self._unit(g)
 
     def linearize(self, v, ids):
         g, M1, ax, ay, T, Ws, sq = self._sq(v, ids)
@@ -162,8 +172,9 @@ class MinSpeedTerm(TurnRateTerm):
         K = len(ids)
         base = g * 2 * p
         cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
-        vals = np.concatenate([-dsq_x, -dsq_y, (2 * self.vmin**2 * T)[:, None]], axis=1)
-        return Linearization(ids, (self.vmin * T) ** 2 - sq, np.repeat(np.arange(K), 2 * p + 1), cols.ravel(), vals.ravel())
+        u = self._unit(g)
+        vals = np.concatenate([-dsq_x, -dsq_y, (2 * self.vmin**2 * T)[:, None]], axis=1) * u[:, None]
+        return Linearization(ids, ((self.vmin * T) ** 2 - sq) * u, np.repeat(np.arange(K), 2 * p + 1), cols.ravel(), vals.ravel())
 
     def describe(self, v, row_id, value):
         seg = self.tr.timeline.segments[self.g[row_id]]
