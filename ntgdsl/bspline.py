@@ -84,6 +84,15 @@ class SplineBasis:
 
     def derivative_greville(self, d: int) -> np.ndarray:
         """Greville abscissae of the d-th derivative spline (a tau per derivative control point)."""
+        if d not in self._greville_cache:
+            self._greville_cache[d] = self._derivative_greville(d)
+        return self._greville_cache[d].copy()
+
+    @cached_property
+    def _greville_cache(self) -> dict[int, np.ndarray]:
+        return {}
+
+    def _derivative_greville(self, d: int) -> np.ndarray:
         kk = self.order - d
         t = self.knots[d:len(self.knots) - d]
         n = self.n_coefficients - d

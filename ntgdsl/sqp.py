@@ -237,7 +237,7 @@ class Sqp:
         vals = self.violation_terms(v)
         rows = self._rows(v, vals, radius)
         qp, _, _ = self._qp(v, mu, radius, rows)
-        kinds = [self.tr.labels[i].kind for i in self.kept_linear]
+        kinds = list(self.tr.labels.kinds()[self.kept_linear])
         for term, ids in rows.parts:
             kinds += [term.kind] * len(ids)
         return qp, kinds

@@ -23,6 +23,8 @@ Nonlinear rows ``c(v) <= 0`` come from the terms in :mod:`ntgdsl.terms`.
 from __future__ import annotations
 
 import logging
+from bisect import bisect_right
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +49,54 @@ class RowLabel:
     tau: float | None = None
     time: float | None = None
     detail: str = ""
+
+
+class RowLabels(Sequence):
+    """The :class:`RowLabel` of every linear row, stored as blocks and built on access.
+
+    A mission has thousands of linear rows (most of them target-polygon facets); only a few
+    labels are ever read (to describe a row or count kinds), so blocks are kept compact.
+    """
+
+    def __init__(self) -> None:
+        self._starts: list[int] = []
+        self._blocks: list[tuple[str, tuple[str, ...], str, np.ndarray | None, list[str] | None]] = []
+        self._n = 0
+
+    def add(self, kind: str, robots: tuple[str, ...], segment: str, taus=None, details: list[str] | None = None) -> None:
+        """Append a block: one row per tau (a robot's rows), or one per detail (temporal rows)."""
+        taus = None if taus is None else np.atleast_1d(np.asarray(taus, dtype=float))
+        count = len(details) if details is not None else len(taus)
+        if count:
+            self._starts.append(self._n)
+            self._blocks.append((kind, robots, segment, taus, details))
+            self._n += count
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self._n))]
+        i = int(i)
+        if i < 0:
+            i += self._n
+        if not 0 <= i < self._n:
+            raise IndexError(i)
+        b = bisect_right(self._starts, i) - 1
+        kind, robots, segment, taus, details = self._blocks[b]
+        j = i - self._starts[b]
+        if details is not None:
+            return RowLabel(kind, robots, segment, None, None, details[j])
+        return RowLabel(kind, robots, segment, float(taus[j]))
+
+    def kinds(self) -> np.ndarray:
+        """The kind of every row."""
+        out = np.empty(self._n, dtype=object)
+        ends = self._starts[1:] + [self._n]
+        for start, end, block in zip(self._starts, ends, self._blocks):
+            out[start:end] = block[0]
+        return out
 
 
 @dataclass
@@ -92,7 +142,7 @@ class Transcription:
     A: sp.csr_matrix
     lower: np.ndarray
     upper: np.ndarray
-    labels: list[RowLabel]
+    labels: RowLabels
     terms: list = field(default_factory=list)
     speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
     """Speed bound of each robot [m/s]."""
@@ -225,10 +275,10 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
     p = basis.n_coefficients
     L = Layout(p, tl.n_segments)
     rows = LinearRows()
-    labels: list[RowLabel] = []
+    labels = RowLabels()
 
     def label_block(kind: str, robot: str, seg: str, taus) -> None:
-        labels.extend(RowLabel(kind, (robot,), seg, float(t)) for t in np.atleast_1d(taus))
+        labels.add(kind, (robot,), seg, taus)
 
     for ri, robot in enumerate(mission.robots):
         model = MODELS[robot.dynamics]
@@ -311,7 +361,7 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
     At, lt, ut, tlabels = network.rows()
     r_idx, c_idx = np.nonzero(At)
     rows.add(r_idx, L.T_slice.start + c_idx, At[r_idx, c_idx], lt, ut, "temporal", np.zeros(len(lt)))
-    labels.extend(RowLabel("temporal", (), "", None, None, lab) for lab in tlabels)
+    labels.add("temporal", (), "", details=list(tlabels))
 
     A = sp.csr_matrix((np.concatenate(rows.val), (np.concatenate(rows.row), np.concatenate(rows.col))),
                       shape=(rows.n_rows, L.n))

@@ -317,3 +317,23 @@ def test_linear_rows_match_what_they_represent(name):
         # the equals relation gives equality rows on durations: both strikes start and end together
         eq = (kinds == "temporal") & (tr.lower == tr.upper)
         assert eq.sum() >= 1
+
+
+def test_row_labels_are_built_on_access() -> None:
+    """RowLabels answers like the list of RowLabel it stands for: length, indexing (negative, slices),
+    iteration, bounds errors and the kind of every row."""
+    from ntgdsl.transcription import RowLabel, RowLabels
+
+    labels = RowLabels()
+    labels.add("start", ("r1",), "to_a", 0.0)
+    labels.add("input_x_max", ("r1",), "to_a", [0.1, 0.5, 0.9])
+    labels.add("input_x_max", ("r1",), "to_a", [])  # empty blocks take no rows
+    labels.add("temporal", (), "", details=["r1.a before r2.b", "r2.b lasts >= 1 s"])
+    expected = [RowLabel("start", ("r1",), "to_a", 0.0)] + [
+        RowLabel("input_x_max", ("r1",), "to_a", t) for t in (0.1, 0.5, 0.9)] + [
+        RowLabel("temporal", (), "", None, None, d) for d in ("r1.a before r2.b", "r2.b lasts >= 1 s")]
+    assert len(labels) == len(expected) and list(labels) == expected
+    assert labels[-1] == expected[-1] and labels[1:4] == expected[1:4]
+    assert list(labels.kinds()) == [e.kind for e in expected]
+    with pytest.raises(IndexError):
+        labels[len(expected)]

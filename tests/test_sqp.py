@@ -62,7 +62,7 @@ from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
 
 from ntgdsl.terms.separation import SeparationTerm  # noqa: E402
-from tests import missions as small  # noqa: E402
+import missions as small  # noqa: E402
 
 
 @pytest.fixture(scope="module")
