@@ -71,10 +71,13 @@ class KeepOutTerm(Term):
         L, p = self.tr.layout, self.tr.basis.n_coefficients
         n = len(ids)
         base = g * 2 * p
-        rows = np.repeat(np.arange(n), 2 * p + 1)
         cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
         vals = np.concatenate([-nrm[:, :1] * self.B[rid], -nrm[:, 1:] * self.B[rid], self.kappa[rid][:, None]], axis=1)
-        return Linearization(ids, val, rows, cols.ravel(), vals.ravel())
+        # only the k basis functions alive at the sample carry entries (and T)
+        alive = self.B[rid] != 0
+        keep = np.concatenate([alive, alive, np.ones((n, 1), bool)], axis=1)
+        rows = np.broadcast_to(np.arange(n)[:, None], keep.shape)
+        return Linearization(ids, val, rows[keep], cols[keep], vals[keep])
 
     def describe(self, v, row_id, value):
         s = self.tr.timeline.segments[self.g[row_id]]

@@ -74,6 +74,9 @@ class TurnRateTerm(Term):
                 M2.append(np.linalg.solve(_bernstein_vandermonde(d2, s2), basis.collocation(a + (b - a) * s2, 2).toarray()))
         self.M1 = np.array(M1)  # (L, d1+1, p)
         self.M2 = np.array(M2)  # (L, d2+1, p)
+        # the k coefficients alive on each knot interval: the only columns a row of it can have
+        alive = (np.abs(self.M1).sum(axis=1) > 0) | (np.abs(self.M2).sum(axis=1) > 0 if d2 >= 0 else False)
+        self.alive = np.concatenate([alive, alive, np.ones((L, 1), bool)], axis=1)  # (L, 2p + 1): x, y, T
         # cross (degree d1 + d2) elevated to degree 2 d1; square (degree 2 d1)
         self.Wc = np.einsum("kn,nil->kil", _elevation(d1 + d2), _product_weights(d1, d2))
         self.Ws = _product_weights(d1, d1)
@@ -122,12 +125,17 @@ class TurnRateTerm(Term):
         dy = s[:, None] * dcross_y - wT * dsq_y
         dT = -self.omega * sq
         L, p = self.tr.layout, self.tr.basis.n_coefficients
-        K = len(ids)
         base = g * 2 * p
         cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
         u = self._unit(g)
         vals = np.concatenate([dx, dy, dT[:, None]], axis=1) * u[:, None]
-        return Linearization(ids, val * u, np.repeat(np.arange(K), 2 * p + 1), cols.ravel(), vals.ravel())
+        return self._sparse(ids, val * u, cols, vals)
+
+    def _sparse(self, ids, value, cols, vals) -> Linearization:
+        """Keep only the entries of coefficients alive on each row's knot interval (and T)."""
+        keep = self.alive[self.j[ids]]
+        rows = np.broadcast_to(np.arange(len(ids))[:, None], keep.shape)
+        return Linearization(ids, value, rows[keep], cols[keep], vals[keep])
 
     def describe(self, v, row_id, value):
         seg = self.tr.timeline.segments[self.g[row_id]]
@@ -169,12 +177,11 @@ class MinSpeedTerm(TurnRateTerm):
         dsq_x = np.einsum("kil,kip,kl->kp", Ws, M1, ax) + np.einsum("kil,ki,klp->kp", Ws, ax, M1)
         dsq_y = np.einsum("kil,kip,kl->kp", Ws, M1, ay) + np.einsum("kil,ki,klp->kp", Ws, ay, M1)
         L, p = self.tr.layout, self.tr.basis.n_coefficients
-        K = len(ids)
         base = g * 2 * p
         cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
         u = self._unit(g)
         vals = np.concatenate([-dsq_x, -dsq_y, (2 * self.vmin**2 * T)[:, None]], axis=1) * u[:, None]
-        return Linearization(ids, ((self.vmin * T) ** 2 - sq) * u, np.repeat(np.arange(K), 2 * p + 1), cols.ravel(), vals.ravel())
+        return self._sparse(ids, ((self.vmin * T) ** 2 - sq) * u, cols, vals)
 
     def describe(self, v, row_id, value):
         seg = self.tr.timeline.segments[self.g[row_id]]
