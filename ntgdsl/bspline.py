@@ -155,22 +155,22 @@ class SplineBasis:
         in u = tau - j / l (lowest power first)."""
         return np.einsum("jrp,...p->...jr", self._pieces[0], coefficients)
 
-    def evaluate_pieces(self, pieces: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate_pieces(self, pieces: np.ndarray, seg: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Value and first tau-derivative of curves given by :meth:`curve_pieces`.
 
-        ``pieces`` is (K, ..., l, k): row i is evaluated at ``tau[i]`` (clipped to [0, 1]), which
-        costs O(k) per point and axis instead of the O(k p) of a basis row.
+        ``pieces`` is (G, ..., l, k); sample i evaluates curve ``seg[i]`` at ``tau[i]`` (clipped to
+        [0, 1]), which costs O(k) per point and axis instead of the O(k p) of a basis row.
+        Returns two (K, ...) arrays.
         """
         tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
         l, k = self.intervals, self.order
         j = np.minimum((tau * l).astype(np.intp), l - 1)
         u = tau - j / l
-        K = len(tau)
-        sel = np.moveaxis(pieces, -2, 1)[np.arange(K), j]
-        # sel: (K, ..., k); Horner for the value and the derivative together
+        sel = np.moveaxis(pieces, -2, 1)[seg, j]  # (K, ..., k)
+        # Horner for the value and the derivative together
         val = sel[..., k - 1].copy()
         der = np.zeros_like(val)
-        uu = u.reshape((K,) + (1,) * (val.ndim - 1))
+        uu = u.reshape((len(u),) + (1,) * (val.ndim - 1))
         for r in range(k - 2, -1, -1):
             der = der * uu + val
             val = val * uu + sel[..., r]

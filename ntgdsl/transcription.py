@@ -242,7 +242,7 @@ class Transcription:
         tau = np.where(parked, 1.0, (t - b[k]) / T[k])
         tau = np.clip(tau, 0.0, 1.0)
         pieces = self.basis.curve_pieces(L.coefficients(v)[gids])  # (segments of the robot, 2, l, k)
-        pos, dp = self.basis.evaluate_pieces(pieces[k], tau)
+        pos, dp = self.basis.evaluate_pieces(pieces, k, tau)
         dp[parked] = 0.0
         return {"p": pos, "dp": dp, "seg": gids[k], "local": k, "tau": tau, "parked": parked, "T": T, "gids": gids}
 

@@ -273,6 +273,23 @@ def test_dense_collocations_match_de_boor(bc, tau) -> None:
     np.testing.assert_array_equal(b.collocation_dense(t, 1), dense[1])
 
 
+@settings(deadline=None)
+@given(bc=basis_and_coefficients(), tau=st.lists(st.floats(0.0, 1.0, allow_nan=False), min_size=1, max_size=30))
+def test_curve_pieces_evaluate_like_scipy(bc, tau) -> None:
+    """curve_pieces + evaluate_pieces (the merit's sampling path) give scipy's value and derivative for
+    several curves at once, each sample on its own curve, breakpoints and ends included."""
+    b, c = bc
+    curves = np.stack([c, 2.0 * c[::-1] - 1.0, np.roll(c, 1)])  # three curves (G = 3)
+    t = np.concatenate([tau, np.linspace(0.0, 1.0, b.intervals + 1)])
+    seg = np.arange(len(t)) % 3
+    val, der = b.evaluate_pieces(b.curve_pieces(curves), seg, t)
+    for g in range(3):
+        ref = BSpline(b.knots, curves[g], b.order - 1)
+        sel = seg == g
+        np.testing.assert_allclose(val[sel], ref(t[sel]), atol=1e-10 * scale(curves[g], b, 0))
+        np.testing.assert_allclose(der[sel], ref.derivative()(t[sel]), atol=1e-9 * scale(curves[g], b, 1))
+
+
 def test_tau_is_clipped() -> None:
     """collocation clips tau to [0, 1]."""
     b = SplineBasis()
