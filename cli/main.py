@@ -166,7 +166,7 @@ def solve(
     for f in files:
         try:
             mission = load_mission(f)
-            sol = solve_mission(mission, backend)
+            sol = _solve_with_progress(mission, backend, quiet=as_json, solve_mission=solve_mission)
         except (MissionError, TemporalInconsistency) as e:
             _report_error(e)
             code = EXIT_BAD_INPUT
@@ -191,6 +191,18 @@ def solve(
                 code = EXIT_BAD_INPUT
         _print_solution(sol, f, as_json, log_path)
     raise typer.Exit(code)
+
+
+def _solve_with_progress(mission, backend: str | None, quiet: bool, solve_mission):
+    """Solve, showing the SQP's progress on a transient stderr status line (terminals only)."""
+    if quiet or not err.is_terminal:
+        return solve_mission(mission, backend)
+    limit = mission.solver.max_iterations
+    with err.status(f"{mission.name}: transcribing and starting the SQP", spinner="dots") as status:
+        def show(it) -> None:
+            status.update(f"{mission.name}: SQP {it.k + 1}/{limit} · cost {it.cost:.6g} · "
+                          f"violation {it.violation:.1e} · Δ {it.trust_radius:.3g}")
+        return solve_mission(mission, backend, on_iteration=show)
 
 
 def _log_targets(files: list[Path], log_out: Path | None, rate: float) -> dict[Path, Path]:

@@ -4,19 +4,21 @@ from __future__ import annotations
 
 import logging
 import time
+from typing import Callable
 
 from ntgdsl.backends import make_backend
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.mission import Mission
 from ntgdsl.solution import Solution
-from ntgdsl.sqp import Sqp
+from ntgdsl.sqp import Iteration, Sqp
 from ntgdsl.temporal import check_temporal
 from ntgdsl.transcription import transcribe
 
 log = logging.getLogger(__name__)
 
 
-def solve(mission: Mission, backend: str | None = None) -> Solution:
+def solve(mission: Mission, backend: str | None = None,
+          on_iteration: Callable[[Iteration], None] | None = None) -> Solution:
     """Plan a validated mission.
 
     Parameters
@@ -25,6 +27,8 @@ def solve(mission: Mission, backend: str | None = None) -> Solution:
         A validated mission (:func:`ntgdsl.load_mission`).
     backend
         QP backend name; default: the mission's ``[solver] backend``.
+    on_iteration
+        Called with each SQP :class:`ntgdsl.sqp.Iteration` as it ends (progress display).
 
     Raises
     ------
@@ -38,7 +42,7 @@ def solve(mission: Mission, backend: str | None = None) -> Solution:
     t0 = time.perf_counter()
     network = check_temporal(mission)
     tr = transcribe(mission, network)
-    result = Sqp(tr, qp).solve(initial_guess(tr))
+    result = Sqp(tr, qp).solve(initial_guess(tr), on_iteration)
     elapsed = time.perf_counter() - t0
     log.info("%s with %s: %s, cost %.6g, %d iterations, %.3f s", mission.name, name, result.status.value,
              result.cost, result.iterations, elapsed)

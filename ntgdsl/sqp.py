@@ -32,6 +32,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -267,8 +268,8 @@ class Sqp:
         return v0 + res.x
 
     # --------------------------------------------------------------- main loop
-    def solve(self, v0: np.ndarray) -> SqpResult:
-        """Run the SQP from v0."""
+    def solve(self, v0: np.ndarray, on_iteration: Callable[[Iteration], None] | None = None) -> SqpResult:
+        """Run the SQP from v0; ``on_iteration`` (if given) receives each :class:`Iteration` as it ends."""
         s = self.settings
         t_start = time.perf_counter()
         history: list[Iteration] = []
@@ -306,6 +307,8 @@ class Sqp:
                 fails += 1
                 history.append(Iteration(k, J, self.max_violation(vals), phi, mu, radius, 0.0, 0.0, 0.0, 0.0, False,
                                          res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m))
+                if on_iteration is not None:
+                    on_iteration(history[-1])
                 if fails >= 3:
                     return self._finish(Status.BACKEND_ERROR, v, mu, history, t_start,
                                         f"QP backend returned '{res.status.value}' three times in a row", build_t, qp_t, qp_iters)
@@ -354,6 +357,8 @@ class Sqp:
                 radius = (0.25 if ratio < 0 else 0.5) * min(step, radius)
             history.append(Iteration(k, J, self.max_violation(vals), phi, mu, radius, step, predicted, actual, ratio,
                                      accepted, res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m))
+            if on_iteration is not None:
+                on_iteration(history[-1])
             log.debug("it %2d J=%.6g viol=%.2e mu=%.0e Δ=%.3g step=%.3g pred=%.3e act=%.3e ρ=%.2f %s",
                       k, J, self.max_violation(vals), mu, radius, step, predicted, actual, ratio,
                       "acc" if accepted else "rej")

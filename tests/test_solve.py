@@ -204,3 +204,13 @@ def test_cli_json_lines(tmp_path, infeasible_file):
     objs = [json.loads(ln) for ln in r.stdout.splitlines() if ln.strip()]
     assert [o["status"] for o in objs] == ["converged", "infeasible"]
     assert any("separation" in v for v in objs[1]["violations"])
+
+
+def test_progress_callback_sees_every_iteration():
+    """solve(on_iteration=...) hands over each SQP iteration as it ends: the same records, in order,
+    as the history the result keeps (the CLI's progress line is drawn from them)."""
+    seen = []
+    sol = ntgdsl.solve(small.load("two_robots_before"), "piqp", on_iteration=seen.append)
+    assert sol.converged
+    assert seen == sol.result.history
+    assert [it.k for it in seen] == list(range(len(seen)))
