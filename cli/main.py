@@ -159,14 +159,13 @@ def solve(
     """
     from ntgdsl.errors import UnknownBackend
     from ntgdsl.mission import load_mission
-    from ntgdsl.solve import solve as solve_mission
 
     targets = {} if no_log else _log_targets(files, log_out, rate)
     code = EXIT_OK
     for f in files:
         try:
             mission = load_mission(f)
-            sol = _solve_with_progress(mission, backend, quiet=as_json, solve_mission=solve_mission)
+            sol = _solve_with_progress(mission, backend, quiet=as_json)
         except (MissionError, TemporalInconsistency) as e:
             _report_error(e)
             code = EXIT_BAD_INPUT
@@ -193,8 +192,10 @@ def solve(
     raise typer.Exit(code)
 
 
-def _solve_with_progress(mission, backend: str | None, quiet: bool, solve_mission):
+def _solve_with_progress(mission, backend: str | None, quiet: bool):
     """Solve, showing the SQP's progress on a transient stderr status line (terminals only)."""
+    from ntgdsl.solve import solve as solve_mission
+
     if quiet or not err.is_terminal:
         return solve_mission(mission, backend)
     limit = mission.solver.max_iterations
