@@ -20,13 +20,14 @@ from ntgdsl.errors import MissionError
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.terms.acceleration import AccelerationTerm
 from ntgdsl.terms.boundary import HeadingContinuityTerm, VelocityContinuityTerm
+from ntgdsl.terms.formation import FormationDistanceTerm
 from ntgdsl.terms.turn_rate import MinSpeedTerm, TurnRateTerm
 from ntgdsl.verify import trajectories, verify
 
 SOLVE_SECONDS = 10.0
 DI_CHECKS = {"speed", "acceleration", "velocity_continuity", "start_velocity"}
 UNICYCLE_CHECKS = {"speed", "min_speed", "turn_rate", "heading_continuity", "heading_at_rest", "start_heading"}
-MISSIONS = small.OTHER_DYNAMICS
+MISSIONS = {**small.OTHER_DYNAMICS, **small.FORMATIONS}
 
 
 @pytest.fixture(scope="module")
@@ -219,6 +220,7 @@ JACOBIAN_CASES = [
         ("unicycle_zone", TurnRateTerm),
         ("unicycle_zone", MinSpeedTerm),
         ("unicycle_heading", MinSpeedTerm),
+        ("formation_trio", FormationDistanceTerm),
     ]
     for seed in (0, 1, 2)
 ]

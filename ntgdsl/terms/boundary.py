@@ -10,7 +10,10 @@ from ntgdsl.terms.base import Linearization, Term
 
 
 class _BoundaryTerm(Term):
-    """Rows on z'_g(1) (last derivative control point) and z'_h(0) (first) of consecutive segments g, h."""
+    """Rows on z'_g(1) (last derivative control point) and z'_h(0) (first) of consecutive segments g, h.
+
+    Values and Jacobians are computed for all pairs at once (no Python loop per row).
+    """
 
     screened: ClassVar[bool] = False
 
@@ -18,37 +21,38 @@ class _BoundaryTerm(Term):
         super().__init__(tr)
         gids = list(tr.timeline.robot_segments[robot_index])
         self.pairs = list(zip(gids[:-1], gids[1:]))
+        self.g = np.array([g for g, _ in self.pairs], dtype=int)
+        self.h = np.array([h for _, h in self.pairs], dtype=int)
         D = tr.basis.derivative_control_map(1).toarray()
         self.d_last, self.d_first = D[-1], D[0]
         self.nz_last, self.nz_first = np.flatnonzero(D[-1]), np.flatnonzero(D[0])
         Tref = tr.reference_durations
         # per pair sqrt(T_g T_h) [s] of the initial guess: rows scale like v T_g T_h (velocity) or
         # (v T)^2 (heading), and dividing by it expresses them as a position mismatch [m]
-        self.t_ref = np.array([np.sqrt(Tref[g] * Tref[h]) for g, h in self.pairs])
+        self.t_ref = np.sqrt(Tref[self.g] * Tref[self.h]) if self.pairs else np.zeros(0)
         self.v_ref = float(tr.speed[robot_index])
 
     def _ends(self, v):
+        """z'_g(1) and z'_h(0) (P, 2) [m per unit tau] and the durations T_g, T_h (P,) of every pair."""
         C = self.tr.layout.coefficients(v)
         T = v[self.tr.layout.T_slice]
-        out = []
-        for g, h in self.pairs:
-            out.append((C[g] @ self.d_last, C[h] @ self.d_first, T[g], T[h]))
-        return out
+        return C[self.g] @ self.d_last, C[self.h] @ self.d_first, T[self.g], T[self.h]
 
     rows_per_pair: ClassVar[int]
     what: ClassVar[str]
 
-    def _cols(self, g, h):
-        L = self.tr.layout
-        return L.cols(g), L.cols(h)
-
-    def _emit(self, out: tuple[list, list, list], r: int, col_g, col_h, w_g: float, w_h: float) -> None:
-        """Append row r's entries w_g * d z'_g(1)/dC on col_g and w_h * d z'_h(0)/dC on col_h."""
-        cs = list(col_g[self.nz_last]) + list(col_h[self.nz_first])
-        vs = list(w_g * self.d_last[self.nz_last]) + list(w_h * self.d_first[self.nz_first])
-        out[0].extend([r] * len(cs))
-        out[1].extend(cs)
-        out[2].extend(vs)
+    def _entries(self, k: np.ndarray, axis: np.ndarray, w_g: np.ndarray, w_h: np.ndarray):
+        """Entries of rows 0..R-1 (pair k, axis): w_g * d z'_g(1)/dC on segment g's coefficients of that
+        axis and w_h * d z'_h(0)/dC on segment h's; returns (rows, cols, vals)."""
+        p = self.tr.basis.n_coefficients
+        R = len(k)
+        base_g = (self.g[k] * 2 * p + axis * p)[:, None]
+        base_h = (self.h[k] * 2 * p + axis * p)[:, None]
+        cols = np.concatenate([base_g + self.nz_last[None, :], base_h + self.nz_first[None, :]], axis=1)
+        vals = np.concatenate([w_g[:, None] * self.d_last[self.nz_last][None, :],
+                               w_h[:, None] * self.d_first[self.nz_first][None, :]], axis=1)
+        rows = np.broadcast_to(np.arange(R)[:, None], cols.shape)
+        return rows.ravel(), cols.ravel(), vals.ravel()
 
     def describe(self, v, row_id, value):
         g, h = self.pairs[int(row_id) // self.rows_per_pair]
@@ -65,30 +69,26 @@ class VelocityContinuityTerm(_BoundaryTerm):
     what: ClassVar[str] = "velocity"
 
     def values(self, v):
-        vals = []
-        for (a, b, Tg, Th), s in zip(self._ends(v), self.t_ref):
-            e = (a * Th - b * Tg) / s
-            vals += [e[0], -e[0], e[1], -e[1]]
-        return np.arange(len(vals)), np.array(vals)
+        a, b, Tg, Th = self._ends(v)
+        e = (a * Th[:, None] - b * Tg[:, None]) / self.t_ref[:, None]  # (P, 2)
+        vals = np.stack([e[:, 0], -e[:, 0], e[:, 1], -e[:, 1]], axis=1).ravel()
+        return np.arange(len(vals)), vals
 
     def linearize(self, v, ids):
-        ends = self._ends(v)
+        ids = np.asarray(ids, dtype=int)
+        a, b, Tg, Th = self._ends(v)
         allv = self.values(v)[1]
-        out: tuple[list, list, list] = ([], [], [])
-        for r, rid in enumerate(ids):
-            k, rem = divmod(int(rid), 4)
-            ax, neg = divmod(rem, 2)
-            sign = -1.0 if neg else 1.0
-            g, h = self.pairs[k]
-            a, b, Tg, Th = ends[k]
-            cg, ch = self._cols(g, h)
-            xg, xh = (cg.x, ch.x) if ax == 0 else (cg.y, ch.y)
-            sign = sign / self.t_ref[k]
-            self._emit(out, r, xg, xh, sign * Th, -sign * Tg)
-            out[0].extend([r, r])
-            out[1].extend([ch.T, cg.T])
-            out[2].extend([sign * a[ax], -sign * b[ax]])
-        return Linearization(ids, allv[ids], np.array(out[0], int), np.array(out[1], int), np.array(out[2]))
+        k, rem = np.divmod(ids, 4)
+        axis, neg = np.divmod(rem, 2)
+        sign = np.where(neg == 1, -1.0, 1.0) / self.t_ref[k]
+        r, c, w = self._entries(k, axis, sign * Th[k], -sign * Tg[k])
+        Ts = self.tr.layout.T_slice.start
+        R = np.arange(len(ids))
+        # durations: d/dT_h = sign z'_g(1), d/dT_g = -sign z'_h(0)
+        rows = np.concatenate([r, R, R])
+        cols = np.concatenate([c, Ts + self.h[k], Ts + self.g[k]])
+        vals = np.concatenate([w, sign * a[k, axis], -sign * b[k, axis]])
+        return Linearization(ids, allv[ids], rows, cols, vals)
 
 
 class HeadingContinuityTerm(_BoundaryTerm):
@@ -100,28 +100,23 @@ class HeadingContinuityTerm(_BoundaryTerm):
     what: ClassVar[str] = "heading"
 
     def values(self, v):
-        vals = []
-        for (a, b, _, _), s in zip(self._ends(v), self.v_ref * self.t_ref):
-            cr = (a[0] * b[1] - a[1] * b[0]) / s
-            vals += [cr, -cr, -(a @ b) / s]
-        return np.arange(len(vals)), np.array(vals)
+        a, b, _, _ = self._ends(v)
+        s = self.v_ref * self.t_ref
+        cr = (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) / s
+        vals = np.stack([cr, -cr, -np.einsum("pa,pa->p", a, b) / s], axis=1).ravel()
+        return np.arange(len(vals)), vals
 
     def linearize(self, v, ids):
-        ends = self._ends(v)
+        ids = np.asarray(ids, dtype=int)
+        a, b, _, _ = self._ends(v)
         allv = self.values(v)[1]
-        out: tuple[list, list, list] = ([], [], [])
-        for r, rid in enumerate(ids):
-            k, kind = divmod(int(rid), 3)
-            g, h = self.pairs[k]
-            a, b, _, _ = ends[k]
-            cg, ch = self._cols(g, h)
-            if kind < 2:
-                s = 1.0 if kind == 0 else -1.0
-                # d cross / d a = (b1, -b0), d cross / d b = (-a1, a0)
-                ga, gb = s * np.array([b[1], -b[0]]), s * np.array([-a[1], a[0]])
-            else:
-                ga, gb = -b, -a
-            ga, gb = ga / (self.v_ref * self.t_ref[k]), gb / (self.v_ref * self.t_ref[k])
-            for axis, (colg, colh) in enumerate(((cg.x, ch.x), (cg.y, ch.y))):
-                self._emit(out, r, colg, colh, ga[axis], gb[axis])
-        return Linearization(ids, allv[ids], np.array(out[0], int), np.array(out[1], int), np.array(out[2]))
+        k, kind = np.divmod(ids, 3)
+        s = np.where(kind == 1, -1.0, 1.0)[:, None]
+        # cross rows: d cross / d a = (b1, -b0), d cross / d b = (-a1, a0); dot row: d(-dot)/da = -b, /db = -a
+        ga = np.where((kind < 2)[:, None], s * np.stack([b[k, 1], -b[k, 0]], axis=1), -b[k])
+        gb = np.where((kind < 2)[:, None], s * np.stack([-a[k, 1], a[k, 0]], axis=1), -a[k])
+        scale = (self.v_ref * self.t_ref[k])[:, None]
+        ga, gb = ga / scale, gb / scale
+        parts = [self._entries(k, np.full(len(ids), ax), ga[:, ax], gb[:, ax]) for ax in (0, 1)]
+        rows, cols, vals = (np.concatenate([pt[i] for pt in parts]) for i in range(3))
+        return Linearization(ids, allv[ids], rows, cols, vals)

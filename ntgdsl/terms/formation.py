@@ -67,41 +67,40 @@ class FormationDistanceTerm(Term):
         arr = np.array(rows, dtype=int).reshape(-1, 4)
         self.gi, self.gj, self.j, self.k = arr.T
         self.sup = sup
+        self.sup_arr = np.array(sup, dtype=int)  # (l, order): a clamped B-spline has k functions per interval
         self.ids = np.arange(len(arr))
 
     def _geom(self, v, ids):
         C = self.tr.layout.coefficients(v)
         R = C[self.gi[ids]] - C[self.gj[ids]]  # (K, 2, p)
         Rk = R[np.arange(len(ids)), :, self.k[ids]]  # (K, 2)
-        K = np.array([len(self.sup[j]) for j in self.j[ids]])
-        m = np.stack([R[i][:, self.sup[self.j[idx]]].mean(axis=1) for i, idx in enumerate(ids)]) if len(ids) else np.zeros((0, 2))
+        S = self.sup_arr[self.j[ids]]  # (K, order): the control points alive on each row's interval
+        m = np.take_along_axis(R, S[:, None, :], axis=2).mean(axis=2)  # (K, 2)
         mn = np.hypot(m[:, 0], m[:, 1])
         n = np.where(mn[:, None] > 1e-12, m / np.maximum(mn, 1e-12)[:, None], np.array([1.0, 0.0]))
         val = self.dmin - np.einsum("ka,ka->k", n, Rk)
-        return Rk, m, mn, n, K, val
+        return Rk, S, mn, n, val
 
     def values(self, v):
         if not len(self.ids):
             return self.ids, np.zeros(0)
-        return self.ids, self._geom(v, self.ids)[5]
+        return self.ids, self._geom(v, self.ids)[4]
 
     def linearize(self, v, ids):
-        Rk, m, mn, n, K, val = self._geom(v, ids)
+        ids = np.asarray(ids, dtype=int)
+        Rk, S, mn, n, val = self._geom(v, ids)
         p = self.tr.basis.n_coefficients
-        rows, cols, vals = [], [], []
         # d(n.R_k)/dR_k = n ;  d(n.R_k)/dR_l (l on the interval) += (I - n n^T) R_k / (K |m|)
         proj = Rk - np.einsum("ka,ka->k", n, Rk)[:, None] * n  # (I - n n^T) R_k
-        g_mean = proj / (K * np.maximum(mn, 1e-12))[:, None]
-        for r, idx in enumerate(ids):
-            gi, gj, k = self.gi[idx], self.gj[idx], self.k[idx]
-            for l in self.sup[self.j[idx]]:
-                grad = g_mean[r] + (n[r] if l == k else 0.0)  # d(n.R_k)/dR_l, (2,)
-                for ax in range(2):
-                    # value = dmin - n.R_k ; R_l = C_i,l - C_j,l
-                    rows += [r, r]
-                    cols += [gi * 2 * p + ax * p + l, gj * 2 * p + ax * p + l]
-                    vals += [-grad[ax], grad[ax]]
-        return Linearization(ids, val, np.array(rows, int), np.array(cols, int), np.array(vals))
+        g_mean = proj / (S.shape[1] * np.maximum(mn, 1e-12))[:, None]
+        grad = g_mean[:, None, :] + (S == self.k[ids][:, None])[:, :, None] * n[:, None, :]  # (K, order, 2)
+        axes = np.arange(2)[None, None, :]
+        # value = dmin - n.R_k with R_l = C_i,l - C_j,l: -grad on robot i's coefficients, +grad on robot j's
+        col_i = self.gi[ids][:, None, None] * 2 * p + axes * p + S[:, :, None]
+        col_j = self.gj[ids][:, None, None] * 2 * p + axes * p + S[:, :, None]
+        rows = np.broadcast_to(np.arange(len(ids))[:, None, None], grad.shape)
+        return Linearization(ids, val, np.concatenate([rows.ravel(), rows.ravel()]),
+                             np.concatenate([col_i.ravel(), col_j.ravel()]), np.concatenate([-grad.ravel(), grad.ravel()]))
 
     def describe(self, v, row_id, value):
         si, sj = self.tr.timeline.segments[self.gi[row_id]], self.tr.timeline.segments[self.gj[row_id]]
