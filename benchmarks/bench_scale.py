@@ -7,7 +7,8 @@ Mission of N robots: bases on a line (spacing 15 m), 2N targets on a ring of rad
 robots' first visits are chained by ``before``, robots 0 and 1 share their second target
 with ``equals``. For each N it prints the transcription size and time, the first QP's
 size and build time (no solver), and, up to ``--solve-up-to`` robots, a full solve
-(status, SQP iterations, wall time, share in the QP solver). Figures only: no targets.
+(status, SQP iterations, wall time, share in the QP solver, the independent checker's
+largest violation). Figures only: no targets.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from rich.table import Table
 import ntgdsl
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.sqp import Sqp
+from ntgdsl.verify import verify
 
 
 def mission_text(n: int) -> str:
@@ -54,7 +56,7 @@ def main() -> None:
     args = ap.parse_args()
     table = Table(title="ntg scaling with the team size (synthetic missions)")
     for col in ("robots", "variables", "linear rows", "transcribe [ms]", "first QP rows", "QP nnz(A)",
-                "build QP [ms]", "status", "SQP it", "solve [s]", "QP share"):
+                "build QP [ms]", "status", "SQP it", "solve [s]", "QP share", "max violation"):
         table.add_column(col, justify="right")
     for n in (int(x) for x in args.robots.split(",")):
         mission = ntgdsl.loads_mission(mission_text(n), source=f"<team_{n}>")
@@ -71,9 +73,10 @@ def main() -> None:
         if n <= args.solve_up_to:
             sol = ntgdsl.solve(mission, args.backend)
             share = sol.result.qp_time / sol.solve_time if sol.solve_time else 0.0
-            row += [sol.status.value, str(sol.iterations), f"{sol.solve_time:.2f}", f"{share:.0%}"]
+            row += [sol.status.value, str(sol.iterations), f"{sol.solve_time:.2f}", f"{share:.0%}",
+                    f"{verify(sol).max_violation:.1e}"]
         else:
-            row += ["-", "-", "-", "-"]
+            row += ["-"] * 5
         table.add_row(*row)
     Console(width=180).print(table)
 

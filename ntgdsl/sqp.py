@@ -46,6 +46,15 @@ from ntgdsl.transcription import Transcription
 log = logging.getLogger(__name__)
 
 
+def _member(small: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """``np.isin(small, ids)`` for a short ``small`` and a long, sorted ``ids`` (a term's row ids):
+    a binary search per element instead of hashing every id (seconds for a 24-robot team)."""
+    if not len(small) or not len(ids):
+        return np.zeros(len(small), bool)
+    pos = np.minimum(np.searchsorted(ids, small), len(ids) - 1)
+    return ids[pos] == small
+
+
 class _LinearInfeasible(Exception):
     """The linear rows alone admit no point."""
 
@@ -180,7 +189,7 @@ class Sqp:
             sel = term.thin(ids[keep], c[keep])
             if self.sticky[ti]:
                 sel = np.union1d(sel, np.fromiter(self.sticky[ti], int))
-                sel = sel[np.isin(sel, ids)]  # rows past the current horizon repeat its last row
+                sel = sel[_member(sel, ids)]  # rows past the current horizon repeat its last row
             if not len(sel):
                 continue
             lin = term.linearize(v, sel)
@@ -412,7 +421,8 @@ class Sqp:
             if not len(bad):
                 continue
             present = next((sel for term, sel in rows.parts if term is self.tr.terms[ti]), np.zeros(0, int))
-            missing = np.intersect1d(np.setdiff1d(bad, present), vals[ti][0])
+            missing = np.setdiff1d(bad, present)
+            missing = missing[_member(missing, vals[ti][0])]
             if len(missing):
                 self.sticky[ti].update(int(i) for i in missing)
                 grew = True

@@ -237,6 +237,7 @@ def test_term_jacobian_matches_finite_differences(name, cls, seed):
     for term in terms:
         ids, c = term.values(v)
         assert len(ids) == len(c) > 0 and np.all(np.isfinite(c))
+        assert np.all(np.diff(ids) > 0)  # the Term contract: strictly increasing row ids
         # all rows, and a random subset in random order (row indexes into ids)
         for sel in (ids, rng.permutation(ids)[: max(1, len(ids) // 3)]):
             lin = term.linearize(v, sel)

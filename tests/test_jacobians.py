@@ -145,6 +145,7 @@ def test_term_jacobian(name, kind, seed):
     v = random_point(tr, seed)
     ids, vals = term.values(v)
     assert len(ids) > 0
+    assert np.all(np.diff(ids) > 0)  # the Term contract: strictly increasing row ids
     lin = term.linearize(v, ids)
     assert np.array_equal(lin.ids, ids)
     close(lin.value, vals, 1e-12)

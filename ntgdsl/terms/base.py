@@ -44,7 +44,7 @@ class Term(ABC):
 
     @abstractmethod
     def values(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(ids, c(v)) of every row at v."""
+        """(ids, c(v)) of every row at v; ids strictly increasing (the SQP looks rows up by bisection)."""
 
     @abstractmethod
     def linearize(self, v: np.ndarray, ids: np.ndarray) -> Linearization:

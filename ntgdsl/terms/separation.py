@@ -38,6 +38,8 @@ class SeparationTerm(Term):
         self.delta = np.array([(sp[i] + sp[j]) * self.dt / 2 for i, j in self.pairs])
         self.distance = distance
         self._cache = None
+        self._pi = np.array([i for i, _ in self.pairs], dtype=int)
+        self._pj = np.array([j for _, j in self.pairs], dtype=int)
 
     def _horizon(self, v) -> float:
         T = v[self.tr.layout.T_slice]
@@ -71,16 +73,14 @@ class SeparationTerm(Term):
 
     def values(self, v):
         t = self._grid(v)
-        pos = [info["p"] for info in self._at(v, len(t))]
-        ids, vals = [], []
-        bound = self._bound()
-        for k, (i, j) in enumerate(self.pairs):
-            dist = np.linalg.norm(pos[i] - pos[j], axis=1)
-            vals.append(self.sign * (bound[k] - dist))
-            ids.append(k * _BIG + np.arange(len(t)))
-        if not ids:
+        if not self.pairs:
             return np.zeros(0, int), np.zeros(0)
-        return np.concatenate(ids), np.concatenate(vals)
+        pos = np.stack([info["p"] for info in self._at(v, len(t))])  # (robots, K, 2)
+        d = pos[self._pi] - pos[self._pj]  # (pairs, K, 2), all pairs at once
+        dist = np.hypot(d[..., 0], d[..., 1])
+        vals = self.sign * (self._bound()[:, None] - dist)
+        ids = np.arange(len(self.pairs))[:, None] * _BIG + np.arange(len(t))[None, :]
+        return ids.ravel(), vals.ravel()
 
     def thin(self, ids, values):
         """Per pair, the grid times where the distance is locally smallest (c locally largest) and
@@ -88,8 +88,9 @@ class SeparationTerm(Term):
         near-duplicate rows is degenerate (first-order solvers slow down by 10x and more)."""
         if len(ids) < 3:
             return ids
-        order = np.argsort(ids)
-        ids, values = ids[order], values[order]
+        if np.any(np.diff(ids) <= 0):  # screened ids of values() are increasing already
+            order = np.argsort(ids)
+            ids, values = ids[order], values[order]
         pair, k = ids // _BIG, ids % _BIG
         same_prev = np.r_[False, (pair[1:] == pair[:-1]) & (k[1:] == k[:-1] + 1)]
         same_next = np.r_[same_prev[1:], False]
