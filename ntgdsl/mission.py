@@ -112,7 +112,7 @@ class SolverSettings(_Model):
     """The ``[solver]`` table: the trust-region SQP and its QP backend."""
 
     backend: str = Field("piqp", description="QP backend (see `ntg backends`); piqp by default, see README for why not osqp.")
-    max_iterations: int = Field(60, description="SQP iteration limit.")
+    max_iterations: int = Field(200, description="SQP iteration limit (unicycle missions take tens to ~150 iterations).")
     tolerance: float = Field(1e-6, description="Relative tolerance on the step and on the merit decrease.")
     feasibility_tolerance: float = Field(1e-4, description="Largest constraint violation accepted as feasible [m].")
     trust_radius: float = Field(20.0, description="Initial trust radius on coefficient steps [m].")
