@@ -5,7 +5,9 @@ speed bound; if the network cannot accommodate that, its bare earliest schedule
 is used. Either way the schedule is the earliest-time solution of a consistent
 STN, so every timing relation holds at the start. Action segments stay put at a
 point inside the target (offset per robot, so robots sharing a target do not
-start on top of each other).
+start on top of each other). Paths are polylines around keep-out zones; a model with a
+prescribed start direction first flies its :meth:`~ntgdsl.dynamics.base.FlatModel.departure`
+(a unicycle whose first target is behind it turns on an arc).
 """
 
 from __future__ import annotations
