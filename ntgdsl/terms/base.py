@@ -26,6 +26,23 @@ class Linearization:
     val: np.ndarray
 
 
+def segment_rows(tr: Transcription, ids: np.ndarray, value: np.ndarray, g: np.ndarray, dx: np.ndarray,
+                 dy: np.ndarray, dT: np.ndarray, alive: np.ndarray) -> Linearization:
+    """The linearization of rows that each depend on one segment's coefficients and duration.
+
+    Row i (segment ``g[i]``) has the derivatives ``dx[i]``, ``dy[i]`` (p each) with respect to the
+    segment's x and y coefficients and ``dT[i]`` with respect to its duration; only the coefficients
+    flagged in ``alive[i]`` (p bools: the k basis functions alive where the row lives) are stored.
+    """
+    p = tr.basis.n_coefficients
+    base = (g * 2 * p)[:, None]
+    cols = np.concatenate([base + np.arange(2 * p)[None, :], (tr.layout.T_slice.start + g)[:, None]], axis=1)
+    vals = np.concatenate([dx, dy, np.asarray(dT)[:, None]], axis=1)
+    keep = np.concatenate([alive, alive, np.ones((len(ids), 1), bool)], axis=1)
+    rows = np.broadcast_to(np.arange(len(ids))[:, None], keep.shape)
+    return Linearization(ids, value, rows[keep], cols[keep], vals[keep])
+
+
 class Term(ABC):
     """A family of nonlinear constraint rows ``c_i(v) <= 0`` in metres.
 

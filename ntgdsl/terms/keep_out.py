@@ -6,7 +6,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ntgdsl.terms.base import Linearization, Term
+from ntgdsl.terms.base import Term, segment_rows
 
 
 class KeepOutTerm(Term):
@@ -68,16 +68,9 @@ class KeepOutTerm(Term):
 
     def linearize(self, v, ids):
         g, rid, val, nrm = self._geom(v, ids)
-        L, p = self.tr.layout, self.tr.basis.n_coefficients
-        n = len(ids)
-        base = g * 2 * p
-        cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
-        vals = np.concatenate([-nrm[:, :1] * self.B[rid], -nrm[:, 1:] * self.B[rid], self.kappa[rid][:, None]], axis=1)
-        # only the k basis functions alive at the sample carry entries (and T)
-        alive = self.B[rid] != 0
-        keep = np.concatenate([alive, alive, np.ones((n, 1), bool)], axis=1)
-        rows = np.broadcast_to(np.arange(n)[:, None], keep.shape)
-        return Linearization(ids, val, rows[keep], cols[keep], vals[keep])
+        B = self.B[rid]
+        # only the k basis functions alive at the sample carry entries
+        return segment_rows(self.tr, ids, val, g, -nrm[:, :1] * B, -nrm[:, 1:] * B, self.kappa[rid], B != 0)
 
     def describe(self, v, row_id, value):
         s = self.tr.timeline.segments[self.g[row_id]]

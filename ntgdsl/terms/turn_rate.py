@@ -7,7 +7,7 @@ from typing import ClassVar
 import numpy as np
 from scipy.special import comb
 
-from ntgdsl.terms.base import Linearization, Term
+from ntgdsl.terms.base import Term, segment_rows
 
 
 def _bernstein_vandermonde(d: int, s: np.ndarray) -> np.ndarray:
@@ -76,7 +76,7 @@ class TurnRateTerm(Term):
         self.M2 = np.array(M2)  # (L, d2+1, p)
         # the k coefficients alive on each knot interval: the only columns a row of it can have
         alive = (np.abs(self.M1).sum(axis=1) > 0) | (np.abs(self.M2).sum(axis=1) > 0 if d2 >= 0 else False)
-        self.alive = np.concatenate([alive, alive, np.ones((L, 1), bool)], axis=1)  # (L, 2p + 1): x, y, T
+        self.alive = alive  # (L, p)
         # cross (degree d1 + d2) elevated to degree 2 d1; square (degree 2 d1)
         self.Wc = np.einsum("kn,nil->kil", _elevation(d1 + d2), _product_weights(d1, d2))
         self.Ws = _product_weights(d1, d1)
@@ -103,7 +103,7 @@ class TurnRateTerm(Term):
         return g, M1, M2, ax, ay, bx, by, T
 
     def _value(self, ax, ay, bx, by, T, ids):
-        Wc, Ws, kk, s = self.Wc[self.k[ids]], self.Ws[self.k[ids]], self.k[ids], self.s[ids]
+        Wc, Ws, s = self.Wc[self.k[ids]], self.Ws[self.k[ids]], self.s[ids]
         cross = np.einsum("kil,ki,kl->k", Wc, ax, by) - np.einsum("kil,ki,kl->k", Wc, ay, bx)
         sq = np.einsum("kil,ki,kl->k", Ws, ax, ax) + np.einsum("kil,ki,kl->k", Ws, ay, ay)
         return s * cross - self.omega * T * sq, Wc, Ws, s, sq
@@ -124,18 +124,8 @@ class TurnRateTerm(Term):
         dx = s[:, None] * dcross_x - wT * dsq_x
         dy = s[:, None] * dcross_y - wT * dsq_y
         dT = -self.omega * sq
-        L, p = self.tr.layout, self.tr.basis.n_coefficients
-        base = g * 2 * p
-        cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
-        u = self._unit(g)
-        vals = np.concatenate([dx, dy, dT[:, None]], axis=1) * u[:, None]
-        return self._sparse(ids, val * u, cols, vals)
-
-    def _sparse(self, ids, value, cols, vals) -> Linearization:
-        """Keep only the entries of coefficients alive on each row's knot interval (and T)."""
-        keep = self.alive[self.j[ids]]
-        rows = np.broadcast_to(np.arange(len(ids))[:, None], keep.shape)
-        return Linearization(ids, value, rows[keep], cols[keep], vals[keep])
+        u = self._unit(g)[:, None]
+        return segment_rows(self.tr, ids, val * u[:, 0], g, dx * u, dy * u, dT * u[:, 0], self.alive[self.j[ids]])
 
     def describe(self, v, row_id, value):
         seg = self.tr.timeline.segments[self.g[row_id]]
@@ -176,12 +166,9 @@ class MinSpeedTerm(TurnRateTerm):
         g, M1, ax, ay, T, Ws, sq = self._sq(v, ids)
         dsq_x = np.einsum("kil,kip,kl->kp", Ws, M1, ax) + np.einsum("kil,ki,klp->kp", Ws, ax, M1)
         dsq_y = np.einsum("kil,kip,kl->kp", Ws, M1, ay) + np.einsum("kil,ki,klp->kp", Ws, ay, M1)
-        L, p = self.tr.layout, self.tr.basis.n_coefficients
-        base = g * 2 * p
-        cols = np.concatenate([base[:, None] + np.arange(2 * p)[None, :], (L.T_slice.start + g)[:, None]], axis=1)
         u = self._unit(g)
-        vals = np.concatenate([-dsq_x, -dsq_y, (2 * self.vmin**2 * T)[:, None]], axis=1) * u[:, None]
-        return self._sparse(ids, ((self.vmin * T) ** 2 - sq) * u, cols, vals)
+        return segment_rows(self.tr, ids, ((self.vmin * T) ** 2 - sq) * u, g, -dsq_x * u[:, None],
+                            -dsq_y * u[:, None], 2 * self.vmin**2 * T * u, self.alive[self.j[ids]])
 
     def describe(self, v, row_id, value):
         seg = self.tr.timeline.segments[self.g[row_id]]
