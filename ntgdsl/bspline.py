@@ -84,13 +84,11 @@ class SplineBasis:
 
     def derivative_greville(self, d: int) -> np.ndarray:
         """Greville abscissae of the d-th derivative spline (a tau per derivative control point)."""
-        if d not in self._greville_cache:
-            self._greville_cache[d] = self._derivative_greville(d)
-        return self._greville_cache[d].copy()
+        return self._grevilles[d].copy()
 
     @cached_property
-    def _greville_cache(self) -> dict[int, np.ndarray]:
-        return {}
+    def _grevilles(self) -> list[np.ndarray]:
+        return [self._derivative_greville(d) for d in range(self.order)]
 
     def _derivative_greville(self, d: int) -> np.ndarray:
         kk = self.order - d
@@ -121,34 +119,21 @@ class SplineBasis:
         return (B @ self._dmaps[d]).tocsr()
 
     def collocation_dense(self, tau: np.ndarray, d: int = 0) -> np.ndarray:
-        """Dense (len(tau), p) version of :meth:`collocation` (the fast path for many points)."""
-        return self.collocations(tau, (d,))[0]
+        """Dense (len(tau), p) version of :meth:`collocation`, from the polynomial pieces.
 
-    def collocations(self, tau: np.ndarray, orders: tuple[int, ...] = (0, 1)) -> list[np.ndarray]:
-        """Dense (len(tau), p) matrices of several tau-derivatives at once, from the polynomial pieces.
-
-        Each knot interval j carries a (k, p) matrix of power-basis coefficients in
-        u = tau - j / l (:attr:`_pieces`): a row costs one small matrix product and the
-        powers of u are shared by all orders (no de Boor recursion).
+        Each knot interval j carries a (k - d, p) matrix of power-basis coefficients in
+        u = tau - j / l (:attr:`_pieces`): a row costs one small matrix product (no de Boor
+        recursion), the fast path for sampling many points.
         """
         tau = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0, 1.0)
         l, k, p = self.intervals, self.order, self.n_coefficients
+        if d >= k:
+            return np.zeros((len(tau), p))
         j = np.minimum((tau * l).astype(np.intp), l - 1)
-        u = tau - j / l
-        U = np.empty((len(tau), k))
-        U[:, 0] = 1.0
-        for r in range(1, k):
-            U[:, r] = U[:, r - 1] * u
-        rows = np.arange(len(tau))
-        out = []
-        for d in orders:
-            if d >= k:
-                out.append(np.zeros((len(tau), p)))
-                continue
-            # all intervals at once, then each row picks its own: cheaper than masking for small l
-            full = (U[:, : k - d] @ self._pieces_flat[d]).reshape(len(tau), l, p)
-            out.append(full[rows, j])
-        return out
+        U = (tau - j / l)[:, None] ** np.arange(k - d)[None, :]
+        # all intervals at once, then each row picks its own: cheaper than masking for small l
+        full = (U @ self._pieces_flat[d]).reshape(len(tau), l, p)
+        return full[np.arange(len(tau)), j]
 
     def curve_pieces(self, coefficients: np.ndarray) -> np.ndarray:
         """Power-basis coefficients of splines: (..., p) coefficients -> (..., l, k) per knot interval,
@@ -197,10 +182,6 @@ class SplineBasis:
             r = np.arange(1, prev.shape[1])
             pieces.append(prev[:, 1:, :] * r[None, :, None])
         return pieces
-
-    @cached_property
-    def _dense_maps(self) -> list[np.ndarray]:
-        return [m.toarray() for m in self._dmaps]
 
     def evaluate(self, coefficients: np.ndarray, tau: np.ndarray | float, d: int = 0) -> np.ndarray:
         """d-th derivative of the spline with ``coefficients`` at ``tau``."""

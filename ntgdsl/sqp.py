@@ -15,7 +15,7 @@ exact and hard: the start is projected onto them once and every step keeps them.
 Slacks make every QP feasible. Nonlinear rows enter when they may become active
 (value above minus a screening distance) or were violated at a rejected trial.
 
-When the ratio is poor, a second-order correction re-solves the same QP with the
+When a step would be rejected, a second-order correction re-solves the same QP with the
 constraint values taken at the trial point (Nocedal & Wright, sec. 18.3), which keeps
 steps on curved constraints (velocity continuity, turn rate) instead of shrinking the
 trust region.
@@ -282,6 +282,12 @@ class Sqp:
         s = self.settings
         t_start = time.perf_counter()
         history: list[Iteration] = []
+
+        def record(it: Iteration) -> None:
+            history.append(it)
+            if on_iteration is not None:
+                on_iteration(it)
+
         mu, radius = s.penalty, s.trust_radius
         try:
             v = self.project(v0)
@@ -314,10 +320,8 @@ class Sqp:
             n = self.tr.layout.n
             if res.x is None or not res.status.usable:
                 fails += 1
-                history.append(Iteration(k, J, self.max_violation(vals), phi, mu, radius, 0.0, 0.0, 0.0, 0.0, False,
-                                         res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m))
-                if on_iteration is not None:
-                    on_iteration(history[-1])
+                record(Iteration(k, J, self.max_violation(vals), phi, mu, radius, 0.0, 0.0, 0.0, 0.0, False,
+                                 res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m))
                 if fails >= 3:
                     return self._finish(Status.BACKEND_ERROR, v, mu, history, t_start,
                                         f"QP backend returned '{res.status.value}' three times in a row", build_t, qp_t, qp_iters)
@@ -364,10 +368,8 @@ class Sqp:
                     radius = max(4.0 * step, 1e-3 * s.trust_radius)  # track the steps actually taken
             elif not new_rows:
                 radius = (0.25 if ratio < 0 else 0.5) * min(step, radius)
-            history.append(Iteration(k, J, self.max_violation(vals), phi, mu, radius, step, predicted, actual, ratio,
-                                     accepted, res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m))
-            if on_iteration is not None:
-                on_iteration(history[-1])
+            record(Iteration(k, J, self.max_violation(vals), phi, mu, radius, step, predicted, actual, ratio,
+                             accepted, res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m))
             log.debug("it %2d J=%.6g viol=%.2e mu=%.0e Δ=%.3g step=%.3g pred=%.3e act=%.3e ρ=%.2f %s",
                       k, J, self.max_violation(vals), mu, radius, step, predicted, actual, ratio,
                       "acc" if accepted else "rej")

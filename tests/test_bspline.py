@@ -258,19 +258,18 @@ def test_higher_derivative_jumps_are_allowed() -> None:
 
 @settings(deadline=None)
 @given(bc=basis_and_coefficients(), tau=st.lists(st.floats(-0.2, 1.2, allow_nan=False), min_size=1, max_size=40))
-def test_dense_collocations_match_de_boor(bc, tau) -> None:
-    """collocations() (polynomial pieces, the sampling fast path) equals collocation() (scipy's de Boor)
+def test_dense_collocation_matches_de_boor(bc, tau) -> None:
+    """collocation_dense() (polynomial pieces, the sampling fast path) equals collocation() (scipy's de Boor)
     for every derivative order, at arbitrary tau including breakpoints, ends and clipped values."""
     b, c = bc
     br = np.linspace(0.0, 1.0, b.intervals + 1)
     t = np.concatenate([tau, br, [0.0, 1.0]])
-    dense = b.collocations(t, tuple(range(b.order + 1)))
-    for d, B in enumerate(dense):
+    for d in range(b.order + 1):
+        B = b.collocation_dense(t, d)
         ref = b.collocation(t, d).toarray()
         assert B.shape == ref.shape
         np.testing.assert_allclose(B, ref, atol=1e-9 * (2.0 * b.order * b.intervals) ** d, err_msg=f"d={d}")
         np.testing.assert_allclose(B @ c, ref @ c, atol=1e-9 * scale(c, b, d), err_msg=f"d={d}")
-    np.testing.assert_array_equal(b.collocation_dense(t, 1), dense[1])
 
 
 @settings(deadline=None)
