@@ -44,10 +44,12 @@ class SplineBasis:
         self.intervals = intervals
         self.smoothness = smoothness
         self.n_coefficients = intervals * (order - smoothness) + smoothness
-        breaks = np.linspace(0.0, 1.0, intervals + 1)
+        # breakpoints j / l as doubles; every evaluation locates tau against these same values, so that
+        # at a breakpoint (where derivatives of order >= smoothness jump) all paths pick the same side
+        self.breaks = np.arange(intervals + 1) / intervals
         mult = order - smoothness
         self.knots = np.concatenate(
-            [np.zeros(order), np.repeat(breaks[1:-1], mult), np.ones(order)]
+            [np.zeros(order), np.repeat(self.breaks[1:-1], mult), np.ones(order)]
         )
         assert len(self.knots) == self.n_coefficients + order
 
@@ -122,22 +124,22 @@ class SplineBasis:
         """Dense (len(tau), p) version of :meth:`collocation`, from the polynomial pieces.
 
         Each knot interval j carries a (k - d, p) matrix of power-basis coefficients in
-        u = tau - j / l (:attr:`_pieces`): a row costs one small matrix product (no de Boor
+        u = tau - breaks[j] (:attr:`_pieces`): a row costs one small matrix product (no de Boor
         recursion), the fast path for sampling many points.
         """
         tau = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0, 1.0)
         l, k, p = self.intervals, self.order, self.n_coefficients
         if d >= k:
             return np.zeros((len(tau), p))
-        j = np.minimum((tau * l).astype(np.intp), l - 1)
-        U = (tau - j / l)[:, None] ** np.arange(k - d)[None, :]
+        j = self._interval(tau)
+        U = (tau - self.breaks[j])[:, None] ** np.arange(k - d)[None, :]
         # all intervals at once, then each row picks its own: cheaper than masking for small l
         full = (U @ self._pieces_flat[d]).reshape(len(tau), l, p)
         return full[np.arange(len(tau)), j]
 
     def curve_pieces(self, coefficients: np.ndarray) -> np.ndarray:
         """Power-basis coefficients of splines: (..., p) coefficients -> (..., l, k) per knot interval,
-        in u = tau - j / l (lowest power first)."""
+        in u = tau - breaks[j] (lowest power first)."""
         return np.einsum("jrp,...p->...jr", self._pieces[0], coefficients)
 
     def evaluate_pieces(self, pieces: np.ndarray, seg: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -149,8 +151,8 @@ class SplineBasis:
         """
         tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
         l, k = self.intervals, self.order
-        j = np.minimum((tau * l).astype(np.intp), l - 1)
-        u = tau - j / l
+        j = self._interval(tau)
+        u = tau - self.breaks[j]
         sel = np.moveaxis(pieces, -2, 1)[seg, j]  # (K, ..., k)
         # Horner for the value and the derivative together
         val = sel[..., k - 1].copy()
@@ -160,6 +162,11 @@ class SplineBasis:
             der = der * uu + val
             val = val * uu + sel[..., r]
         return val, der
+
+    def _interval(self, tau: np.ndarray) -> np.ndarray:
+        """Knot interval of each tau in [0, 1]: j with breaks[j] <= tau < breaks[j + 1] (tau = 1 in the last),
+        as scipy's de Boor evaluation locates it."""
+        return np.clip(np.searchsorted(self.breaks, tau, side="right") - 1, 0, self.intervals - 1)
 
     @cached_property
     def _pieces_flat(self) -> list[np.ndarray]:
@@ -174,7 +181,7 @@ class SplineBasis:
         for j in range(l):
             # k interior nodes determine the degree k - 1 piece exactly
             u = (np.arange(k) + 0.5) / (k * l)
-            B = BSpline.design_matrix(j / l + u, self.knots, k - 1, extrapolate=False).toarray()
+            B = BSpline.design_matrix(self.breaks[j] + u, self.knots, k - 1, extrapolate=False).toarray()
             base[j] = np.linalg.solve(np.vander(u, k, increasing=True), B)
         pieces = [base]
         for _ in range(1, k):
@@ -199,8 +206,7 @@ class SplineBasis:
         """
         nq = max(self.order - 1, 1)
         xg, wg = np.polynomial.legendre.leggauss(nq)
-        br = np.linspace(0.0, 1.0, self.intervals + 1)
-        a, b = br[:-1, None], br[1:, None]
+        a, b = self.breaks[:-1, None], self.breaks[1:, None]
         tq = (0.5 * (b - a) * xg[None, :] + 0.5 * (a + b)).ravel()
         wq = (0.5 * (b - a) * wg[None, :]).ravel()
         B1 = self.collocation(tq, 1).toarray()

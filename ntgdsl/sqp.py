@@ -55,6 +55,27 @@ def _member(small: np.ndarray, ids: np.ndarray) -> np.ndarray:
     return ids[pos] == small
 
 
+def _variable_bounds(A: sp.spmatrix, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inequality rows with a single nonzero, ``l <= a x_j <= u``, as bounds on x_j.
+
+    Returns (mask of those rows, lower and upper bound of every variable, +-inf where none).
+    Interior-point backends treat bounds far more cheaply than rows; equalities stay rows.
+    """
+    A = sp.csr_matrix(A)
+    nnz = np.diff(A.indptr)
+    single = (nnz == 1) & (lower < upper)
+    r = np.flatnonzero(single)
+    j = A.indices[A.indptr[r]]
+    a = A.data[A.indptr[r]]
+    lo, hi = lower[r] / a, upper[r] / a
+    lo, hi = np.where(a > 0, lo, hi), np.where(a > 0, hi, lo)
+    xl = np.full(A.shape[1], -np.inf)
+    xu = np.full(A.shape[1], np.inf)
+    np.maximum.at(xl, j, lo)
+    np.minimum.at(xu, j, hi)
+    return single, xl, xu
+
+
 class _LinearInfeasible(Exception):
     """The linear rows alone admit no point."""
 
@@ -155,6 +176,7 @@ class Sqp:
         self._absA = abs(tr.A).tocsr()
         self._eq = tr.lower == tr.upper
         self.kept_linear = np.arange(len(tr.lower))
+        self._bound_rows, self._xl, self._xu = _variable_bounds(tr.A, tr.lower, tr.upper)
         H = tr.cost_derivatives(np.ones(L.n))[2]
         # position of every diagonal entry in the data of the (fixed-pattern, sorted) upper-triangle Hessian
         self._diag = H.indptr[1:] - 1
@@ -224,8 +246,8 @@ class Sqp:
         Av = tr.A @ v
         # a linear inequality row that no step inside the box can reach is redundant: leave it out
         reach = self._absA @ box
-        keep = (self._eq | (Av - tr.lower <= reach * (1 + 1e-9) + 1e-9)
-                | (tr.upper - Av <= reach * (1 + 1e-9) + 1e-9))
+        keep = ~self._bound_rows & (self._eq | (Av - tr.lower <= reach * (1 + 1e-9) + 1e-9)
+                                    | (tr.upper - Av <= reach * (1 + 1e-9) + 1e-9))
         self.kept_linear = np.flatnonzero(keep)
         Al = tr.A[self.kept_linear].tocoo()
         Jn = rows.J.tocoo()
@@ -236,8 +258,9 @@ class Sqp:
         A.sort_indices()
         l = np.concatenate([(tr.lower - Av)[keep], np.full(mr, -np.inf)])
         u = np.concatenate([(tr.upper - Av)[keep], -rows.c])
-        lb = np.concatenate([-box, np.zeros(ns)])
-        ub = np.concatenate([box, np.full(ns, np.inf)])
+        # single-variable rows (duration minima, target slabs along x and y) tighten the trust box
+        lb = np.concatenate([np.minimum(np.maximum(-box, self._xl - v), 0.0), np.zeros(ns)])
+        ub = np.concatenate([np.maximum(np.minimum(box, self._xu - v), 0.0), np.full(ns, np.inf)])
         return QP(P, q, A, l, u, lb, ub), J0, g
 
     def build_qp(self, v: np.ndarray, penalty: float | None = None, trust_radius: float | None = None) -> tuple[QP, list[str]]:

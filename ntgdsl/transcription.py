@@ -264,6 +264,21 @@ class _Proxy:
     timeline: Timeline
 
 
+def polygon_slabs(facets: int) -> tuple[np.ndarray, bool]:
+    """Facet normals of the regular ``facets``-gon with a facet facing +x, as rows for ``n . z <= a``.
+
+    An even polygon is the intersection of ``facets / 2`` slabs ``-a <= n . z <= a``: one two-sided
+    row per opposite pair (half the rows), and the slabs along x and y have a single nonzero, which the
+    SQP turns into variable bounds. Returns (normals (k, 2), whether each row is a two-sided slab).
+    """
+    two_sided = facets % 2 == 0
+    k = facets // 2 if two_sided else facets
+    ang = 2 * np.pi * np.arange(k) / facets
+    normals = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    normals[np.abs(normals) < 1e-12] = 0.0  # cos(pi/2) is 6e-17: make the axis slabs single-entry rows
+    return normals, two_sided
+
+
 def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Transcription:
     """Build the NLP of a validated, temporally consistent mission (no solver involved)."""
     from ntgdsl.terms import build_terms
@@ -306,8 +321,8 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
     # target regions: every control point of an action segment inside the inscribed regular polygon
     # (facets' apothem = radius cos(pi / N)); by the convex-hull property the whole curve stays in the disc
     nf = mission.solver.region_facets
-    ang = 2 * np.pi * (np.arange(nf) + 0.5) / nf
-    normals = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (nf, 2)
+    normals, two_sided = polygon_slabs(nf)
+    nn = len(normals)
     targets = {t.name: t for t in mission.targets}
     for s in tl.segments:
         if s.kind != "action":
@@ -315,15 +330,15 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
         t = targets[s.target]
         c = L.cols(s.gid)
         apothem = t.radius * np.cos(np.pi / nf)
-        # row (i, f): n_f . (C_i - g) <= apothem
-        i_idx, f_idx = np.meshgrid(np.arange(p), np.arange(nf), indexing="ij")
-        i_idx, f_idx = i_idx.ravel(), f_idx.ravel()
+        # row (i, f): n_f . (C_i - g) <= apothem (and >= -apothem for a slab of an even polygon)
+        i_idx, f_idx = (x.ravel() for x in np.meshgrid(np.arange(p), np.arange(nn), indexing="ij"))
         nr = len(i_idx)
         r_ = np.concatenate([np.arange(nr), np.arange(nr)])
         c_ = np.concatenate([c.x[i_idx], c.y[i_idx]])
         v_ = np.concatenate([normals[f_idx, 0], normals[f_idx, 1]])
-        ub = apothem + normals[f_idx] @ np.asarray(t.position)
-        rows.add(r_, c_, v_, np.full(nr, -np.inf), ub, "target_region", basis.greville[i_idx])
+        mid = normals[f_idx] @ np.asarray(t.position)
+        lb = mid - apothem if two_sided else np.full(nr, -np.inf)
+        rows.add(r_, c_, v_, lb, mid + apothem, "target_region", basis.greville[i_idx])
         label_block("target_region", s.robot, s.name, basis.greville[i_idx])
     # formations with fixed offsets: member curves are translates of the first member's (equal timing
     # from the temporal network), i.e. C_j - C_0 = o_j - o_0 on every coefficient, both axes
@@ -338,13 +353,13 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
                 for b in range(a + 1, len(f.robots)):
                     for ga, gb in zip(segs[a], segs[b]):
                         ca, cb = L.cols(ga), L.cols(gb)
-                        i_idx, f_idx = (x.ravel() for x in np.meshgrid(np.arange(p), np.arange(nf), indexing="ij"))
+                        i_idx, f_idx = (x.ravel() for x in np.meshgrid(np.arange(p), np.arange(nn), indexing="ij"))
                         nr = len(i_idx)
                         r_ = np.tile(np.arange(nr), 4)
                         c_ = np.concatenate([ca.x[i_idx], cb.x[i_idx], ca.y[i_idx], cb.y[i_idx]])
                         v_ = np.concatenate([normals[f_idx, 0], -normals[f_idx, 0], normals[f_idx, 1], -normals[f_idx, 1]])
-                        rows.add(r_, c_, v_, np.full(nr, -np.inf), np.full(nr, apothem), "formation_max_distance",
-                                 basis.greville[i_idx])
+                        rows.add(r_, c_, v_, np.full(nr, -apothem if two_sided else -np.inf), np.full(nr, apothem),
+                                 "formation_max_distance", basis.greville[i_idx])
                         label_block("formation_max_distance", f"{f.robots[a]}", tl.segments[ga].name, basis.greville[i_idx])
         if f.offsets is None:
             continue
@@ -366,6 +381,7 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
     A = sp.csr_matrix((np.concatenate(rows.val), (np.concatenate(rows.row), np.concatenate(rows.col))),
                       shape=(rows.n_rows, L.n))
     A.sum_duplicates()
+    A.eliminate_zeros()
     assert len(labels) == rows.n_rows, (len(labels), rows.n_rows)
     speed = np.array([MODELS[r.dynamics].speed_bound(r) for r in mission.robots])
     tr = Transcription(mission, network, basis, L, A, np.concatenate(rows.lower), np.concatenate(rows.upper),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy import integrate
@@ -258,6 +258,9 @@ def test_higher_derivative_jumps_are_allowed() -> None:
 
 @settings(deadline=None)
 @given(bc=basis_and_coefficients(), tau=st.lists(st.floats(-0.2, 1.2, allow_nan=False), min_size=1, max_size=40))
+# found by hypothesis: 0.6 * 5 rounds to 3.0 but 0.6 < linspace(0, 1, 6)[3] = 0.6000000000000001, so
+# floor(tau * l) and de Boor picked different sides of a breakpoint where z' jumps
+@example(bc=(SplineBasis(2, 5, 1), np.zeros(6)), tau=[0.6, 0.6000000000000001, 0.6 - 1e-16])
 def test_dense_collocation_matches_de_boor(bc, tau) -> None:
     """collocation_dense() (polynomial pieces, the sampling fast path) equals collocation() (scipy's de Boor)
     for every derivative order, at arbitrary tau including breakpoints, ends and clipped values."""

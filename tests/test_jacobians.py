@@ -224,8 +224,11 @@ def represented_rows(tr: Transcription, v: np.ndarray) -> tuple[np.ndarray, np.n
     for i, lab in enumerate(labels):
         groups[(lab.kind, lab.robots, lab.segment)].append(i)
     nf = m.solver.region_facets
-    ang = 2 * np.pi * (np.arange(nf) + 0.5) / nf
+    # the regular nf-gon with a facet facing +x; an even one as nf/2 slabs between opposite facets
+    nrow_pt = nf // 2 if nf % 2 == 0 else nf
+    ang = 2 * np.pi * np.arange(nrow_pt) / nf
     normals = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    normals[np.abs(normals) < 1e-12] = 0.0
     targets = {t.name: t for t in m.targets}
     for (kind, robots, segname), rows in groups.items():
         rows = np.array(rows)
@@ -258,12 +261,14 @@ def represented_rows(tr: Transcription, v: np.ndarray) -> tuple[np.ndarray, np.n
             s = segs[(robots[0], segname)]
             tgt = targets[s.target]
             p = C.shape[2]
-            assert len(rows) == p * nf
-            i_idx, f_idx = np.divmod(np.arange(p * nf), nf)  # control point major, facet minor
-            pts = C[s.gid].T[i_idx]  # (p * nf, 2)
+            assert len(rows) == p * nrow_pt
+            i_idx, f_idx = np.divmod(np.arange(p * nrow_pt), nrow_pt)  # control point major, facet minor
+            pts = C[s.gid].T[i_idx]  # (p * nrow_pt, 2)
             val[rows] = np.einsum("ka,ka->k", normals[f_idx], pts)
-            lo[rows] = -np.inf
-            hi[rows] = tgt.radius * np.cos(np.pi / nf) + normals[f_idx] @ np.asarray(tgt.position)
+            apothem = tgt.radius * np.cos(np.pi / nf)
+            mid = normals[f_idx] @ np.asarray(tgt.position)
+            lo[rows] = mid - apothem if nf % 2 == 0 else -np.inf
+            hi[rows] = mid + apothem
     return val, lo, hi
 
 
