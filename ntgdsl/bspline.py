@@ -13,7 +13,7 @@ make :math:`z(0) = C_0` and :math:`z(1) = C_{p-1}`.
 
 from __future__ import annotations
 
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 import scipy.sparse as sp
@@ -64,6 +64,14 @@ class SplineBasis:
         The d-th derivative is a B-spline of order k - d on ``knots[d:-d]``.
         """
         return self._dmaps[d]
+
+    def derivative_control_coo(self, d: int) -> sp.coo_matrix:
+        """:meth:`derivative_control_map` as COO (row, col, data), built once: transcription reads it per segment."""
+        return self._dmaps_coo[d]
+
+    @cached_property
+    def _dmaps_coo(self) -> list[sp.coo_matrix]:
+        return [M.tocoo() for M in self._dmaps]
 
     @cached_property
     def _dmaps(self) -> list[sp.csr_matrix]:
@@ -211,3 +219,21 @@ class SplineBasis:
         wq = (0.5 * (b - a) * wg[None, :]).ravel()
         B1 = self.collocation(tq, 1).toarray()
         return (B1.T * wq) @ B1
+
+
+@lru_cache(maxsize=32)
+def spline_basis(order: int = 6, intervals: int = 4, smoothness: int = 3) -> SplineBasis:
+    """The shared :class:`SplineBasis` of these parameters (its matrices are computed once per process).
+
+    Shared means read-only: its arrays refuse writes.
+    """
+    b = SplineBasis(order, intervals, smoothness)
+    for a in [b.knots, b.breaks, b.greville, b.gram1, *b._grevilles, *b._pieces, *b._pieces_flat]:
+        a.flags.writeable = False
+    for M in b._dmaps:
+        for a in (M.data, M.indices, M.indptr):
+            a.flags.writeable = False
+    for M in b._dmaps_coo:
+        for a in (M.data, M.row, M.col):
+            a.flags.writeable = False
+    return b

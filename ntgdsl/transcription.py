@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ntgdsl.bspline import SplineBasis
+from ntgdsl.bspline import SplineBasis, spline_basis
 from ntgdsl.dynamics import MODELS, LinearRows, SegmentColumns
 from ntgdsl.mission import Mission
 from ntgdsl.temporal import TemporalNetwork, check_temporal
@@ -286,7 +286,7 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None) -> Tran
     network = network or check_temporal(mission)
     tl = network.timeline
     sp_ = mission.spline
-    basis = SplineBasis(sp_.order, sp_.intervals, sp_.smoothness)
+    basis = spline_basis(sp_.order, sp_.intervals, sp_.smoothness)
     p = basis.n_coefficients
     L = Layout(p, tl.n_segments)
     rows = LinearRows()

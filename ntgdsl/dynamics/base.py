@@ -83,7 +83,7 @@ def speed_polygon_rows(basis: SplineBasis, cols: SegmentColumns, vmax: float, fa
     Row (i, f): :math:`n_f \cdot D_i C - v_{max} \cos(\pi/N) T \le 0`; by the convex-hull property
     the speed bound then holds at every tau. Linear in coefficients and duration.
     """
-    D = basis.derivative_control_map(1).tocoo()
+    D = basis.derivative_control_coo(1)
     n = D.shape[0]
     ang = 2 * np.pi * (np.arange(facets) + 0.5) / facets
     nx, ny = np.cos(ang), np.sin(ang)

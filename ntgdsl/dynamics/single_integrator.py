@@ -50,7 +50,7 @@ class SingleIntegrator(FlatModel):
     def segment_constraints(cls, robot: Robot, basis: SplineBasis, cols: SegmentColumns, rows: LinearRows,
                             facets: int) -> None:
         assert robot.max_input is not None
-        D = basis.derivative_control_map(1).tocoo()  # (p-1, p): control points of z'
+        D = basis.derivative_control_coo(1)  # (p-1, p): control points of z'
         n = D.shape[0]
         tau = basis.derivative_greville(1)
         for axis, (c, umax) in enumerate(zip((cols.x, cols.y), robot.max_input)):
