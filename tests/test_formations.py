@@ -71,7 +71,16 @@ def test_trio_distances_bind(solved):
     d = [np.hypot(*(pos[a] - pos[b]).T) for a, b in (("r1", "r2"), ("r1", "r3"), ("r2", "r3"))]
     assert min(x.min() for x in d) >= 1.5 - 1e-5
     assert max(x.max() for x in d) <= 6.0 + 1e-5
-    assert min(x.min() for x in d) <= 1.5 + 1e-3
+    # the min distance is sampled at common tau with a margin that covers the motion between samples
+    # (the separation grid's delta, 0.21 m here): the bound binds at 1.5 m + that margin, not at the 1 m
+    # separation
+    from ntgdsl.terms import FormationDistanceTerm
+
+    term = next(t for t in sol.transcription.terms if isinstance(t, FormationDistanceTerm))
+    margin = max(term.margin(sol.result.v, q)[0] for q in range(len(term.items)))
+    delta = 2 * np.hypot(3.0, 3.0) / sol.mission.solver.separation_rate / 2  # (v_i + v_j) / (2 rate)
+    assert delta - 1e-12 <= margin <= 2 * delta
+    assert min(x.min() for x in d) <= 1.5 + margin + 1e-3
 
 
 def test_offsets_are_held_exactly(solved):

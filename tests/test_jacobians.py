@@ -16,7 +16,7 @@ from scipy.interpolate import BSpline
 import missions as small
 import ntgdsl
 from ntgdsl.initial_guess import initial_guess
-from ntgdsl.terms import KeepOutTerm, SeparationTerm
+from ntgdsl.terms import KeepOutTerm, SeparationTerm, SimultaneousDistanceTerm
 from ntgdsl.transcription import Transcription, transcribe
 
 H = 1e-6
@@ -192,7 +192,50 @@ def _dummy_result():
 def test_terms_present():
     assert {t.kind for t in tr_of("two_robots_range").terms} == {"separation", "communication_range"}
     assert [type(t) for t in tr_of("one_robot_keep_out").terms] == [KeepOutTerm]
-    assert [type(t) for t in tr_of("two_robots_equals").terms] == [SeparationTerm]
+    # an equals relation: the two strikes share one schedule, so separation is also sampled at common tau
+    assert [type(t) for t in tr_of("two_robots_equals").terms] == [SeparationTerm, SimultaneousDistanceTerm]
+
+
+@pytest.mark.parametrize("name", ["two_robots_equals", "paper"])
+@pytest.mark.parametrize(("seed", "stretch"), [(4, 1.0), (5, 1.0), (4, 3.0)])
+def test_simultaneous_rows_by_hand(name, seed, stretch):
+    """The rows at common tau compare the two robots at one instant: values from scipy splines of the
+    two segments at the same tau, plus the margin max(delta, (v_i + v_j) T h / 2) that covers the relative
+    motion over half a sample step h and is never below the absolute-time grid's delta."""
+    tr = tr_of(name)
+    term = next(t for t in tr.terms if isinstance(t, SimultaneousDistanceTerm))
+    v = random_point(tr, seed)
+    v[tr.layout.T_slice] *= stretch  # 3: durations past 2 T_ref, where the margin beta T takes over from delta
+    T = v[tr.layout.T_slice]
+    D = tr.network.distance
+    assert term.items
+    ids, vals = term.values(v)
+    C = v[: tr.layout.T_slice.start].reshape(tr.layout.n_segments, 2, -1)
+    sep, rate = tr.mission.mission.separation, tr.mission.solver.separation_rate
+    grows = []
+    for q, (ri, rj, gi, gj, tau, _, beta, delta) in enumerate(term.items):
+        a, b = tr.timeline.segments[gi], tr.timeline.segments[gj]
+        assert a.robot_index == ri and b.robot_index == rj and ri != rj
+        assert abs(D[a.start_node, b.start_node]) <= 1e-9 and abs(D[b.end_node, a.end_node]) <= 1e-9
+        vij = tr.speed[ri] + tr.speed[rj]
+        assert beta == pytest.approx(vij * (tau[1] - tau[0]) / 2, rel=1e-12)
+        assert delta == pytest.approx(vij / rate / 2, rel=1e-12)
+        assert len(tau) - 1 >= 2 * tr.reference_durations[gi] * rate  # beta T <= delta up to T = 2 T_ref
+        pi = np.stack([_spline(tr, C[gi, ax])(tau) for ax in (0, 1)], axis=1)
+        pj = np.stack([_spline(tr, C[gj, ax])(tau) for ax in (0, 1)], axis=1)
+        mine = vals[ids // 10_000_000 == q]
+        close(mine, sep + max(delta, beta * T[gi]) - np.hypot(*(pi - pj).T), 1e-9)
+        grows.append(beta * T[gi] > delta)
+    assert all(grows) if stretch == 3.0 else not any(grows)
+    # its Jacobian: finite differences in every column; durations enter only through a growing margin
+    lin = term.linearize(v, ids)
+    J = dense(lin, tr.layout.n)
+    close(J, term_fd(term, v, ids))
+    Tcols = J[:, tr.layout.T_slice]
+    for q, (_, _, gi, _, _, _, beta, _) in enumerate(term.items):
+        rows = ids // 10_000_000 == q
+        np.testing.assert_array_equal(Tcols[rows][:, gi], beta if grows[q] else 0.0)
+        assert np.count_nonzero(Tcols[rows]) == (rows.sum() if grows[q] else 0)
 
 
 # --------------------------------------------------------------------------- linear rows

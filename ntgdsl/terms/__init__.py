@@ -8,7 +8,7 @@ from ntgdsl.dynamics import MODELS
 from ntgdsl.terms.base import Linearization, Term
 from ntgdsl.terms.formation import FormationDistanceTerm
 from ntgdsl.terms.keep_out import KeepOutTerm
-from ntgdsl.terms.separation import SeparationTerm
+from ntgdsl.terms.separation import SeparationTerm, SimultaneousDistanceTerm, simultaneous_segments
 
 if TYPE_CHECKING:
     from ntgdsl.transcription import Transcription
@@ -20,16 +20,24 @@ def build_terms(tr: Transcription) -> list[Term]:
     terms: list[Term] = []
     if m.zones:
         terms.append(KeepOutTerm(tr))
-    if len(m.robots) > 1 and m.mission.separation > 0:
-        terms.append(SeparationTerm(tr, m.mission.separation, 1.0))
-    if len(m.robots) > 1 and m.mission.communication_range is not None:
-        terms.append(SeparationTerm(tr, m.mission.communication_range, -1.0))
+    together = simultaneous_segments(tr) if len(m.robots) > 1 else []
+    for distance, sign in ((m.mission.separation, 1.0), (m.mission.communication_range, -1.0)):
+        if len(m.robots) > 1 and distance is not None and (distance > 0 or sign < 0):
+            terms.append(SeparationTerm(tr, distance, sign))
+            if together:  # the same bound again at common tau where two robots keep one schedule
+                terms.append(SimultaneousDistanceTerm(tr, together, distance, sign))
     for f in m.formations:
-        if f.offsets is None:
-            terms.append(FormationDistanceTerm(tr, f))
+        if f.offsets is not None:
+            continue
+        term = FormationDistanceTerm(tr, f)
+        # a min distance no larger than the separation adds nothing: the separation's rows on the same
+        # simultaneous segments already require it (and identical rows would make the QP degenerate)
+        if term.items and term.dmin > m.mission.separation:
+            terms.append(term)
     for ri, robot in enumerate(m.robots):
         terms += MODELS[robot.dynamics].terms(tr, ri)
     return terms
 
 
-__all__ = ["FormationDistanceTerm", "KeepOutTerm", "Linearization", "SeparationTerm", "Term", "build_terms"]
+__all__ = ["FormationDistanceTerm", "KeepOutTerm", "Linearization", "SeparationTerm", "SimultaneousDistanceTerm", "Term",
+           "build_terms"]

@@ -12,6 +12,30 @@ from ntgdsl.terms.base import Linearization, Term
 _BIG = 10_000_000  # row id = pair * _BIG + grid index
 
 
+def thin_to_peaks(ids: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Of rows ``pair * _BIG + k`` (k: sample index), those where c is locally largest along k, and their
+    two neighbours: consecutive rows at 20 Hz are nearly parallel, and a QP full of near-duplicate rows
+    is degenerate (first-order solvers slow down by 10x and more)."""
+    if len(ids) < 3:
+        return ids
+    if np.any(np.diff(ids) <= 0):  # screened ids of values() are increasing already
+        order = np.argsort(ids)
+        ids, values = ids[order], values[order]
+    pair, k = ids // _BIG, ids % _BIG
+    same_prev = np.r_[False, (pair[1:] == pair[:-1]) & (k[1:] == k[:-1] + 1)]
+    same_next = np.r_[same_prev[1:], False]
+    prev_v = np.r_[-np.inf, values[:-1]]
+    next_v = np.r_[values[1:], -np.inf]
+    # ties within rounding count as peaks, so a plateau (robots at rest) is kept whole whichever
+    # way the positions were rounded: the row set must not depend on 1e-12 m of noise
+    tol = 1e-9 * (1.0 + np.abs(values))
+    peak = (~same_prev | (values >= prev_v - tol)) & (~same_next | (values >= next_v - tol))
+    keep = peak.copy()
+    keep[1:] |= peak[:-1] & same_prev[1:]
+    keep[:-1] |= peak[1:] & same_next[:-1]
+    return ids[keep]
+
+
 class SeparationTerm(Term):
     r"""``d + delta - |p_i(t_k) - p_j(t_k)| <= 0`` on the absolute-time grid t_k = k dt.
 
@@ -83,27 +107,9 @@ class SeparationTerm(Term):
         return ids.ravel(), vals.ravel()
 
     def thin(self, ids, values):
-        """Per pair, the grid times where the distance is locally smallest (c locally largest) and
-        their two neighbours: consecutive rows at 20 Hz are nearly parallel, and a QP full of
-        near-duplicate rows is degenerate (first-order solvers slow down by 10x and more)."""
-        if len(ids) < 3:
-            return ids
-        if np.any(np.diff(ids) <= 0):  # screened ids of values() are increasing already
-            order = np.argsort(ids)
-            ids, values = ids[order], values[order]
-        pair, k = ids // _BIG, ids % _BIG
-        same_prev = np.r_[False, (pair[1:] == pair[:-1]) & (k[1:] == k[:-1] + 1)]
-        same_next = np.r_[same_prev[1:], False]
-        prev_v = np.r_[-np.inf, values[:-1]]
-        next_v = np.r_[values[1:], -np.inf]
-        # ties within rounding count as peaks, so a plateau (robots at rest) is kept whole whichever
-        # way the positions were rounded: the row set must not depend on 1e-12 m of noise
-        tol = 1e-9 * (1.0 + np.abs(values))
-        peak = (~same_prev | (values >= prev_v - tol)) & (~same_next | (values >= next_v - tol))
-        keep = peak.copy()
-        keep[1:] |= peak[:-1] & same_prev[1:]
-        keep[:-1] |= peak[1:] & same_next[:-1]
-        return ids[keep]
+        """Per pair, the grid times where the distance is locally smallest and their neighbours
+        (:func:`thin_to_peaks`)."""
+        return thin_to_peaks(ids, values)
 
     def linearize(self, v, ids):
         L, p = self.tr.layout, self.tr.basis.n_coefficients
@@ -166,3 +172,138 @@ class SeparationTerm(Term):
                     f"distance {dist:.3g} m < {self.distance:g} m (+{self.delta[pk]:.2g} m sampling margin)")
         return (f"communication range: {names[0]} and {names[1]} at t = {t:.2f} s ({', '.join(where)}): "
                 f"distance {dist:.3g} m > {self.distance:g} m (-{self.delta[pk]:.2g} m sampling margin)")
+
+
+def simultaneous_segments(tr) -> list[tuple[int, int, int, int]]:
+    """(robot i, robot j, segment of i, segment of j), i < j, for every two segments of different robots
+    whose starts and ends the temporal network makes equal (``equals`` relations, formations)."""
+    D, segs = tr.network.distance, tr.timeline.segments
+    if not segs:
+        return []
+    S = np.array([s.start_node for s in segs])
+    E = np.array([s.end_node for s in segs])
+    robot = np.array([s.robot_index for s in segs])
+    same = np.ones((len(segs), len(segs)), bool)
+    for N in (S, E):  # d(a, b) = 0 = d(b, a): the two time points coincide in every schedule
+        Dn = np.abs(D[np.ix_(N, N)])
+        same &= (Dn <= 1e-9) & (Dn.T <= 1e-9)
+    gi, gj = np.nonzero(same & (robot[:, None] < robot[None, :]))
+    return [(int(robot[a]), int(robot[b]), int(a), int(b)) for a, b in zip(gi, gj)]
+
+
+class SimultaneousDistanceTerm(Term):
+    r"""A distance bound between two robots on segments that share their timing, at common tau.
+
+    Two segments of different robots that start and end together (:func:`simultaneous_segments`)
+    map tau to the same absolute time whatever the durations, so the bound is sampled at fixed
+    tau_k, twice ``separation_rate`` per second of the segment's reference duration T_ref:
+
+    .. math::
+
+        \mathrm{sign}\,(d - |p_i(\tau_k) - p_j(\tau_k)|) + \max(\delta, \beta T) \le 0, \qquad
+        \beta = (v_i + v_j)\,h / 2
+
+    (h: the tau step). ``|p_i - p_j|`` changes at most at (v_i + v_j) T per unit tau, so a
+    margin of beta T makes the bound hold between samples too; it is never below the
+    absolute-time grid's delta = (v_i + v_j) / (2 rate) (and equals it up to T = 2 T_ref), so
+    on simultaneous segments these rows, not the absolute-time ones, are the binding ones. They
+    depend on the two segments' coefficients and, through the margin, linearly on T: their
+    half-plane linearization stays an inner approximation however far the durations move, where absolute-time rows (:class:`SeparationTerm`) slide through the
+    segments as durations change and, linearized, let large steps collide (two robots that
+    strike one target together).
+    """
+
+    kind: ClassVar[str] = "separation"
+
+    def __init__(self, tr, pairs: list[tuple[int, int, int, int]], distance: float, sign: float = 1.0,
+                 kind: str | None = None) -> None:
+        super().__init__(tr)
+        self.sign = sign
+        self.kind = kind or ("separation" if sign > 0 else "communication_range")
+        self.distance = distance
+        rate = tr.mission.solver.separation_rate
+        speed = tr.speed
+        # (robot i, robot j, segment of i, segment of j, tau samples, basis rows there, beta, delta)
+        self.items = []
+        for ri, rj, gi, gj in pairs:
+            K = max(2, int(np.ceil(2.0 * tr.reference_durations[gi] * rate))) + 1
+            tau = np.linspace(0.0, 1.0, K)
+            beta = (speed[ri] + speed[rj]) / (K - 1) / 2
+            delta = (speed[ri] + speed[rj]) / rate / 2
+            self.items.append((ri, rj, gi, gj, tau, tr.basis.collocation_dense(tau, 0), beta, delta))
+
+    def margin(self, v, q: int) -> tuple[float, float]:
+        """Item q's sampling margin max(delta, beta T) [m] at v, and its derivative in T [m/s]."""
+        beta, delta = self.items[q][6], self.items[q][7]
+        bT = beta * float(v[self.tr.layout.T_slice.start + self.items[q][2]])
+        return (bT, beta) if bT > delta else (delta, 0.0)
+
+    def _diff(self, v, q: int, k=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """p_i - p_j (K, 2) [m] at item q's samples k, and the basis rows there."""
+        _, _, gi, gj, _, B = self.items[q][:6]
+        C = self.tr.layout.coefficients(v)
+        Bk = B[k]
+        return Bk @ (C[gi] - C[gj]).T, Bk
+
+    def values(self, v):
+        ids, vals = [], []
+        for q in range(len(self.items)):
+            d, _ = self._diff(v, q)
+            vals.append(self.sign * (self.distance - np.hypot(d[:, 0], d[:, 1])) + self.margin(v, q)[0])
+            ids.append(q * _BIG + np.arange(len(d)))
+        if not ids:
+            return np.zeros(0, int), np.zeros(0)
+        return np.concatenate(ids), np.concatenate(vals)
+
+    def thin(self, ids, values):
+        """Per pair of segments, the samples where the distance is locally smallest and their neighbours."""
+        return thin_to_peaks(ids, values)
+
+    def linearize(self, v, ids):
+        L, p = self.tr.layout, self.tr.basis.n_coefficients
+        q_of, k_of = ids // _BIG, ids % _BIG
+        value = np.empty(len(ids))
+        rows, cols, vals = [], [], []
+        for q in np.unique(q_of):
+            sel = np.flatnonzero(q_of == q)
+            _, _, gi, gj = self.items[q][:4]
+            mq, dm = self.margin(v, int(q))
+            d, Bk = self._diff(v, int(q), k_of[sel])
+            dist = np.hypot(d[:, 0], d[:, 1])
+            nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
+            value[sel] = self.sign * (self.distance - dist) + mq
+            alive = np.concatenate([Bk != 0, Bk != 0], axis=1)
+            rr = np.broadcast_to(sel[:, None], alive.shape)
+            for g, s in ((gi, -self.sign), (gj, self.sign)):  # d(c)/d(p_i) = -sign n, d(c)/d(p_j) = +sign n
+                cc = np.broadcast_to(g * 2 * p + np.arange(2 * p), alive.shape)
+                vv = s * np.concatenate([nrm[:, :1] * Bk, nrm[:, 1:] * Bk], axis=1)
+                rows.append(rr[alive])
+                cols.append(cc[alive])
+                vals.append(vv[alive])
+            if dm:  # the margin grows with T once beta T exceeds delta
+                rows.append(sel)
+                cols.append(np.full(len(sel), L.T_slice.start + gi))
+                vals.append(np.full(len(sel), dm))
+        if not rows:
+            return Linearization(ids, value, np.zeros(0, int), np.zeros(0, int), np.zeros(0))
+        return Linearization(ids, value, np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+
+    def where(self, v, row_id: int) -> tuple[str, str, float, float, float]:
+        """(robot names, the two segments, time t [s], distance [m], sampling margin [m]) of a row."""
+        q, k = divmod(int(row_id), _BIG)
+        ri, rj, gi, gj, tau = self.items[q][:5]
+        tl, T = self.tr.timeline, v[self.tr.layout.T_slice]
+        gids = list(tl.robot_segments[ri])
+        t = float(T[gids[: gids.index(gi)]].sum() + tau[k] * T[gi])
+        d, _ = self._diff(v, q, np.array([k]))
+        names = " and ".join(self.tr.mission.robots[r].name for r in (ri, rj))
+        segs = f"{tl.segments[gi].robot} in {tl.segments[gi].name}, {tl.segments[gj].robot} in {tl.segments[gj].name}"
+        return names, segs, t, float(np.hypot(*d[0])), self.margin(v, q)[0]
+
+    def describe(self, v, row_id, value):
+        names, segs, t, dist, margin = self.where(v, row_id)
+        if self.sign > 0:
+            return (f"separation: {names} at t = {t:.2f} s ({segs}, together): "
+                    f"distance {dist:.3g} m < {self.distance:g} m (+{margin:.2g} m sampling margin)")
+        return (f"communication range: {names} at t = {t:.2f} s ({segs}, together): "
+                f"distance {dist:.3g} m > {self.distance:g} m (-{margin:.2g} m sampling margin)")
