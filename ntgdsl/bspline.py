@@ -161,7 +161,9 @@ class SplineBasis:
         l, k = self.intervals, self.order
         j = self._interval(tau)
         u = tau - self.breaks[j]
-        sel = np.moveaxis(pieces, -2, 1)[seg, j]  # (K, ..., k)
+        # (G l, ..., k) rows, gathered with take (fancy indexing of a strided view is ~8x slower)
+        flat = np.moveaxis(pieces, -2, 1).reshape((-1,) + pieces.shape[1:-2] + (k,))
+        sel = np.take(flat, np.asarray(seg) * l + j, axis=0)  # (K, ..., k)
         # Horner for the value and the derivative together
         val = sel[..., k - 1].copy()
         der = np.zeros_like(val)

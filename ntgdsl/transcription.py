@@ -232,19 +232,32 @@ class Transcription:
         segments, ``tau`` (K,), ``parked`` (K,) bool (after the robot's last segment it stays at its
         final position), ``T`` and ``gids``: the robot's durations [s] and segment ids.
         """
+        return self.positions_all(v, t, [robot_index])[0]
+
+    def positions_all(self, v: np.ndarray, t: np.ndarray, robots: list[int] | None = None) -> list[dict[str, np.ndarray]]:
+        """:meth:`positions` of several robots (all by default) at the same times, in one evaluation."""
         L = self.layout
-        gids = np.asarray(self.timeline.robot_segments[robot_index])
-        T = v[L.T_slice][gids]
-        b = np.concatenate([[0.0], np.cumsum(T)])
+        robots = range(len(self.mission.robots)) if robots is None else robots
         t = np.asarray(t, dtype=float)
-        k = np.clip(np.searchsorted(b, t, side="right") - 1, 0, len(gids) - 1)
-        parked = t >= b[-1]
-        tau = np.where(parked, 1.0, (t - b[k]) / T[k])
-        tau = np.clip(tau, 0.0, 1.0)
-        pieces = self.basis.curve_pieces(L.coefficients(v)[gids])  # (segments of the robot, 2, l, k)
-        pos, dp = self.basis.evaluate_pieces(pieces, k, tau)
-        dp[parked] = 0.0
-        return {"p": pos, "dp": dp, "seg": gids[k], "local": k, "tau": tau, "parked": parked, "T": T, "gids": gids}
+        Tall = v[L.T_slice]
+        out, segs, taus = [], [], []
+        for r in robots:
+            gids = np.asarray(self.timeline.robot_segments[r])
+            T = Tall[gids]
+            b = np.concatenate([[0.0], np.cumsum(T)])
+            k = np.clip(np.searchsorted(b, t, side="right") - 1, 0, len(gids) - 1)
+            parked = t >= b[-1]
+            tau = np.clip(np.where(parked, 1.0, (t - b[k]) / T[k]), 0.0, 1.0)
+            out.append({"seg": gids[k], "local": k, "tau": tau, "parked": parked, "T": T, "gids": gids})
+            segs.append(gids[k])
+            taus.append(tau)
+        pieces = self.basis.curve_pieces(L.coefficients(v))  # every segment: (G, 2, l, k)
+        pos, dp = self.basis.evaluate_pieces(pieces, np.concatenate(segs), np.concatenate(taus))
+        for i, info in enumerate(out):
+            info["p"] = pos[i * len(t):(i + 1) * len(t)]
+            info["dp"] = dp[i * len(t):(i + 1) * len(t)]
+            info["dp"][info["parked"]] = 0.0
+        return out
 
     def linear_violation(self, v: np.ndarray) -> float:
         """Largest violation of the linear rows."""

@@ -91,7 +91,7 @@ class SeparationTerm(Term):
         if c is not None and c[1] >= K and np.array_equal(c[0], v):
             return c[2]
         t = np.arange(K) * self.dt
-        info = [self.tr.positions(v, r, t) for r in range(len(self.tr.mission.robots))]
+        info = self.tr.positions_all(v, t)
         self._cache = (v.copy(), K, info)
         return info
 
