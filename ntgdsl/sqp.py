@@ -258,9 +258,15 @@ class Sqp:
         A.sort_indices()
         l = np.concatenate([(tr.lower - Av)[keep], np.full(mr, -np.inf)])
         u = np.concatenate([(tr.upper - Av)[keep], -rows.c])
-        # single-variable rows (duration minima, target slabs along x and y) tighten the trust box
-        lb = np.concatenate([np.minimum(np.maximum(-box, self._xl - v), 0.0), np.zeros(ns)])
-        ub = np.concatenate([np.maximum(np.minimum(box, self._xu - v), 0.0), np.full(ns, np.inf)])
+        # single-variable rows (duration minima, target slabs along x and y) tighten the trust box; like
+        # the rows they stand for they are hard, so a step also restores a bound an inexact QP left
+        # violated at v (beyond the box if it must)
+        lo, hi = self._xl - v, self._xu - v
+        lbx, ubx = np.maximum(-box, lo), np.minimum(box, hi)
+        out = lbx > ubx
+        lbx[out] = ubx[out] = np.where(lo[out] > 0, lo[out], hi[out])
+        lb = np.concatenate([lbx, np.zeros(ns)])
+        ub = np.concatenate([ubx, np.full(ns, np.inf)])
         return QP(P, q, A, l, u, lb, ub), J0, g
 
     def build_qp(self, v: np.ndarray, penalty: float | None = None, trust_radius: float | None = None) -> tuple[QP, list[str]]:

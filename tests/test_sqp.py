@@ -131,3 +131,32 @@ def test_unicycle_initial_guess_leaves_along_its_heading_at_speed() -> None:
     assert abs(np.arctan2(vel[1], vel[0]) - 3.0) <= 1e-9
     sol = ntgdsl.solve(tr.mission, "piqp")
     assert sol.converged, (sol.result.message, sol.result.violations[:3])
+
+
+def test_single_variable_rows_become_hard_bounds(paper_transcription) -> None:
+    """Rows with one nonzero (minimum durations, target slabs along x and y) leave the QP's rows for its
+    variable bounds, intersected with the trust box; a bound that an inexact QP left violated at v must
+    be restored by the step (beyond the box when the violation exceeds it), as the row it stands for was."""
+    tr = paper_transcription
+    sqp = Sqp(tr)
+    v = sqp.project(initial_guess(tr))
+    A = tr.A.tocsr()
+    single = (np.diff(A.indptr) == 1) & (tr.lower < tr.upper)
+    kinds = tr.labels.kinds()
+    assert {"temporal", "target_region"} <= set(kinds[single])
+    qp, row_kinds = sqp.build_qp(v, trust_radius=20.0)
+    assert not np.isin(sqp.kept_linear, np.flatnonzero(single)).any()  # none of them is a QP row
+    n = tr.layout.n
+    assert np.all(qp.lb[:n] <= 1e-12) and np.all(qp.ub[:n] >= -1e-12)  # v is feasible: d = 0 is (to rounding)
+    # an action lasting 1e-3 s less than its min_duration: the step must lengthen it by at least that
+    g = next(s.gid for s in tr.timeline.segments if s.kind == "action")
+    j = tr.layout.T_slice.start + g
+    lo = tr.network.min_duration[g]
+    w = v.copy()
+    w[j] = lo - 1e-3
+    qp, _ = sqp.build_qp(w, trust_radius=20.0)
+    assert qp.lb[j] == pytest.approx(1e-3, abs=1e-12) and qp.ub[j] >= qp.lb[j]
+    # by more than the box allows: the bound wins over the trust region
+    w[j] = lo - 1.0
+    qp, _ = sqp.build_qp(w, trust_radius=1e-3)
+    assert qp.lb[j] == pytest.approx(1.0, abs=1e-12) and qp.ub[j] == qp.lb[j]
