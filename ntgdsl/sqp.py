@@ -448,7 +448,10 @@ class Sqp:
         """Watch rows violated at the trial point that the QP did not contain; True if any can enter it."""
         grew = False
         for ti, (ids, c) in enumerate(vals_t):
-            bad = ids[c > 0]
+            # of the rows violated at the trial, the ones the term would keep (for separation: the
+            # worst sample of each violated stretch and its neighbours, not the whole stretch)
+            viol = c > 0
+            bad = self.tr.terms[ti].thin(ids[viol], c[viol])
             if not len(bad):
                 continue
             present = next((sel for term, sel in rows.parts if term is self.tr.terms[ti]), np.zeros(0, int))

@@ -155,3 +155,17 @@ def test_offsets_contradicting_the_starts_are_a_mission_error():
     text = small.formation_offsets().replace("start = [0.0, 2.0]", "start = [0.0, 3.0]")
     with pytest.raises(MissionError, match="offsets"):
         ntgdsl.loads_mission(text, source="<t>")
+
+
+def test_rigid_formation_members_get_no_distance_rows():
+    """Members of a formation with offsets are translates of each other, at the constant distance |o_i - o_j|:
+    no separation rows at common tau between them (a plateau of identical rows), while the min/max
+    formation of the trio has them."""
+    from ntgdsl.terms import FormationDistanceTerm, SimultaneousDistanceTerm
+
+    rigid = ntgdsl.transcribe(ntgdsl.loads_mission(small.FORMATIONS["formation_offsets"]()))
+    assert not [t for t in rigid.terms if isinstance(t, SimultaneousDistanceTerm)]
+    trio = ntgdsl.transcribe(ntgdsl.loads_mission(small.formation_trio("both")))
+    together = [t for t in trio.terms if type(t) is SimultaneousDistanceTerm]
+    assert together and len(together[0].items) == 3 * 2  # three pairs, transit and action
+    assert [t for t in trio.terms if isinstance(t, FormationDistanceTerm)]

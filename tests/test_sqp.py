@@ -160,3 +160,27 @@ def test_single_variable_rows_become_hard_bounds(paper_transcription) -> None:
     w[j] = lo - 1.0
     qp, _ = sqp.build_qp(w, trust_radius=1e-3)
     assert qp.lb[j] == pytest.approx(1.0, abs=1e-12) and qp.ub[j] == qp.lb[j]
+
+
+def test_rows_violated_at_a_trial_enter_thinned(paper_transcription) -> None:
+    """A trial that violates a long stretch of separation rows makes only the stretch's worst samples
+    (and their neighbours) sticky, not every row of it: dense stretches of near-copies made QPs of
+    thousands of rows (the formation mission: 1 550 -> 4 600 rows after one rejected step)."""
+    tr = paper_transcription
+    sqp = Sqp(tr)
+    v = sqp.project(initial_guess(tr))
+    vals = sqp.violation_terms(v)
+    ti = next(i for i, t in enumerate(tr.terms) if isinstance(t, SeparationTerm))
+    ids, c = vals[ti]
+    pair0 = ids < 10_000_000
+    k = ids[pair0] % 10_000_000
+    # a violated stretch of 40 samples with one bump in the middle, elsewhere far from active
+    trial = [(i, x.copy()) for i, x in vals]
+    bump = np.full(pair0.sum(), -50.0)
+    stretch = (k >= 100) & (k < 140)
+    bump[stretch] = 0.5 - 0.001 * np.abs(k[stretch] - 120)
+    trial[ti][1][pair0] = bump
+    rows = sqp._rows(v, vals, 20.0)
+    assert sqp._grow_sticky(rows, vals, trial)
+    got = sorted(sqp.sticky[ti])
+    assert got == [119, 120, 121], got
