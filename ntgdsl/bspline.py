@@ -232,10 +232,8 @@ def spline_basis(order: int = 6, intervals: int = 4, smoothness: int = 3) -> Spl
     b = SplineBasis(order, intervals, smoothness)
     for a in [b.knots, b.breaks, b.greville, b.gram1, *b._grevilles, *b._pieces, *b._pieces_flat]:
         a.flags.writeable = False
-    for M in b._dmaps:
-        for a in (M.data, M.indices, M.indptr):
-            a.flags.writeable = False
-    for M in b._dmaps_coo:
-        for a in (M.data, M.row, M.col):
+    for M in [*b._dmaps, *b._dmaps_coo]:
+        M.sum_duplicates()  # canonical first: sorting or summing later would write to (or replace) the data
+        for a in (M.data, *((M.indices, M.indptr) if M.format == "csr" else (M.row, M.col))):
             a.flags.writeable = False
     return b

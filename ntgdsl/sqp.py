@@ -244,8 +244,15 @@ class Sqp:
         q = np.concatenate([g, self.row_penalty[slacked]])
         box = radius * self.scale
         Av = tr.A @ v
-        # a linear inequality row that no step inside the box can reach is redundant: leave it out
-        reach = self._absA @ box
+        # single-variable rows (duration minima, target slabs along x or y) tighten the trust box; like
+        # the rows they stand for they are hard, so a step also restores a bound an inexact QP left
+        # violated at v (beyond the box if it must)
+        lo, hi = self._xl - v, self._xu - v
+        lbx, ubx = np.maximum(-box, lo), np.minimum(box, hi)
+        out = lbx > ubx
+        lbx[out] = ubx[out] = np.where(lo[out] > 0, lo[out], hi[out])
+        # a linear inequality row that no step inside those bounds can reach is redundant: leave it out
+        reach = self._absA @ np.maximum(-lbx, ubx)
         keep = ~self._bound_rows & (self._eq | (Av - tr.lower <= reach * (1 + 1e-9) + 1e-9)
                                     | (tr.upper - Av <= reach * (1 + 1e-9) + 1e-9))
         self.kept_linear = np.flatnonzero(keep)
@@ -258,13 +265,6 @@ class Sqp:
         A.sort_indices()
         l = np.concatenate([(tr.lower - Av)[keep], np.full(mr, -np.inf)])
         u = np.concatenate([(tr.upper - Av)[keep], -rows.c])
-        # single-variable rows (duration minima, target slabs along x and y) tighten the trust box; like
-        # the rows they stand for they are hard, so a step also restores a bound an inexact QP left
-        # violated at v (beyond the box if it must)
-        lo, hi = self._xl - v, self._xu - v
-        lbx, ubx = np.maximum(-box, lo), np.minimum(box, hi)
-        out = lbx > ubx
-        lbx[out] = ubx[out] = np.where(lo[out] > 0, lo[out], hi[out])
         lb = np.concatenate([lbx, np.zeros(ns)])
         ub = np.concatenate([ubx, np.full(ns, np.inf)])
         return QP(P, q, A, l, u, lb, ub), J0, g

@@ -281,8 +281,9 @@ def polygon_slabs(facets: int) -> tuple[np.ndarray, bool]:
     """Facet normals of the regular ``facets``-gon with a facet facing +x, as rows for ``n . z <= a``.
 
     An even polygon is the intersection of ``facets / 2`` slabs ``-a <= n . z <= a``: one two-sided
-    row per opposite pair (half the rows), and the slabs along x and y have a single nonzero, which the
-    SQP turns into variable bounds. Returns (normals (k, 2), whether each row is a two-sided slab).
+    row per opposite pair (half the rows). The slab along x (and, when 4 divides ``facets``, the one
+    along y) has a single nonzero, which the SQP turns into variable bounds. Returns (normals (k, 2),
+    whether each row is a two-sided slab).
     """
     two_sided = facets % 2 == 0
     k = facets // 2 if two_sided else facets

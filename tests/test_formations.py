@@ -72,14 +72,16 @@ def test_trio_distances_bind(solved):
     assert min(x.min() for x in d) >= 1.5 - 1e-5
     assert max(x.max() for x in d) <= 6.0 + 1e-5
     # the min distance is sampled at common tau with a margin that covers the motion between samples
-    # (the separation grid's delta, 0.21 m here): the bound binds at 1.5 m + that margin, not at the 1 m
-    # separation
+    # (at least the separation grid's delta = (v_i + v_j) / (2 rate), 0.42 m here): the formation's rows
+    # bind, and the closest approach is 1.5 m plus the margin of the row that binds, not the 1 m separation
     from ntgdsl.terms import FormationDistanceTerm
 
     term = next(t for t in sol.transcription.terms if isinstance(t, FormationDistanceTerm))
-    margin = max(term.margin(sol.result.v, q)[0] for q in range(len(term.items)))
-    delta = 2 * np.hypot(3.0, 3.0) / sol.mission.solver.separation_rate / 2  # (v_i + v_j) / (2 rate)
-    assert delta - 1e-12 <= margin <= 2 * delta
+    ids, c = term.values(sol.result.v)
+    assert c.max() >= -1e-3  # an active row
+    margin = term.margin(sol.result.v, int(ids[np.argmax(c)]) // 10_000_000)[0]
+    delta = 2 * np.hypot(3.0, 3.0) / sol.mission.solver.separation_rate / 2
+    assert margin >= delta - 1e-12
     assert min(x.min() for x in d) <= 1.5 + margin + 1e-3
 
 
@@ -159,13 +161,14 @@ def test_offsets_contradicting_the_starts_are_a_mission_error():
 
 def test_rigid_formation_members_get_no_distance_rows():
     """Members of a formation with offsets are translates of each other, at the constant distance |o_i - o_j|:
-    no separation rows at common tau between them (a plateau of identical rows), while the min/max
-    formation of the trio has them."""
+    no separation rows at common tau between them (a plateau of identical rows); the trio's min distance
+    has rows of its own, which the weaker separation does not duplicate."""
     from ntgdsl.terms import FormationDistanceTerm, SimultaneousDistanceTerm
 
     rigid = ntgdsl.transcribe(ntgdsl.loads_mission(small.FORMATIONS["formation_offsets"]()))
     assert not [t for t in rigid.terms if isinstance(t, SimultaneousDistanceTerm)]
     trio = ntgdsl.transcribe(ntgdsl.loads_mission(small.formation_trio("both")))
-    together = [t for t in trio.terms if type(t) is SimultaneousDistanceTerm]
-    assert together and len(together[0].items) == 3 * 2  # three pairs, transit and action
-    assert [t for t in trio.terms if isinstance(t, FormationDistanceTerm)]
+    (form,) = [t for t in trio.terms if isinstance(t, FormationDistanceTerm)]
+    assert len(form.items) == 3 * 2  # three pairs, transit and action
+    # its min distance 1.5 m exceeds the 1 m separation: the separation adds no rows of its own there
+    assert not [t for t in trio.terms if type(t) is SimultaneousDistanceTerm]

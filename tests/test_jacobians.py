@@ -25,12 +25,18 @@ SEEDS = [0, 1, 2]
 
 
 def _tr(name: str) -> Transcription:
+    """A transcription by mission name; ``name@N`` with ``region_facets = N``."""
+    name, _, facets = name.partition("@")
     if name == "paper":
         from pathlib import Path
 
         m = ntgdsl.load_mission(Path(__file__).resolve().parent.parent / "missions" / "lian_murray_2003.toml")
+    elif name == "formation_trio":
+        m = ntgdsl.loads_mission(small.formation_trio("both"))
     else:
         m = small.load(name)
+    if facets:
+        m = m.model_copy(update={"solver": m.solver.model_copy(update={"region_facets": int(facets)})})
     return transcribe(m)
 
 
@@ -213,10 +219,16 @@ def test_simultaneous_rows_by_hand(name, seed, stretch):
     C = v[: tr.layout.T_slice.start].reshape(tr.layout.n_segments, 2, -1)
     sep, rate = tr.mission.mission.separation, tr.mission.solver.separation_rate
     grows = []
+    # the items are exactly the pairs of segments of different robots whose starts and ends coincide in
+    # every schedule of the network (both directions of the distance graph are 0), found by brute force
+    segs = tr.timeline.segments
+    expect = {(a.gid, b.gid) for a in segs for b in segs if a.robot_index < b.robot_index
+              and all(abs(D[x, y]) <= 1e-9 and abs(D[y, x]) <= 1e-9
+                      for x, y in ((a.start_node, b.start_node), (a.end_node, b.end_node)))}
+    assert {(it[2], it[3]) for it in term.items} == expect and len(term.items) == len(expect)
     for q, (ri, rj, gi, gj, tau, _, beta, delta) in enumerate(term.items):
         a, b = tr.timeline.segments[gi], tr.timeline.segments[gj]
         assert a.robot_index == ri and b.robot_index == rj and ri != rj
-        assert abs(D[a.start_node, b.start_node]) <= 1e-9 and abs(D[b.end_node, a.end_node]) <= 1e-9
         vij = tr.speed[ri] + tr.speed[rj]
         assert beta == pytest.approx(vij * (tau[1] - tau[0]) / 2, rel=1e-12)
         assert delta == pytest.approx(vij / rate / 2, rel=1e-12)
@@ -236,6 +248,26 @@ def test_simultaneous_rows_by_hand(name, seed, stretch):
         rows = ids // 10_000_000 == q
         np.testing.assert_array_equal(Tcols[rows][:, gi], beta if grows[q] else 0.0)
         assert np.count_nonzero(Tcols[rows]) == (rows.sum() if grows[q] else 0)
+
+
+def test_simultaneous_range_rows_by_hand():
+    """With sign -1 (communication range R) the rows are |p_i - p_j| + margin - R: the same samples, the
+    Jacobian's signs flipped (finite differences in every column)."""
+    tr = tr_of("two_robots_equals")
+    pairs = [it[:4] for it in next(t for t in tr.terms if isinstance(t, SimultaneousDistanceTerm)).items]
+    R = 30.0
+    term = SimultaneousDistanceTerm(tr, pairs, R, -1.0)
+    assert term.kind == "communication_range"
+    v = random_point(tr, 6)
+    ids, vals = term.values(v)
+    C = v[: tr.layout.T_slice.start].reshape(tr.layout.n_segments, 2, -1)
+    for q, (_, _, gi, gj, tau, _, beta, delta) in enumerate(term.items):
+        pi = np.stack([_spline(tr, C[gi, ax])(tau) for ax in (0, 1)], axis=1)
+        pj = np.stack([_spline(tr, C[gj, ax])(tau) for ax in (0, 1)], axis=1)
+        margin = max(delta, beta * v[tr.layout.T_slice][gi])
+        close(vals[ids // 10_000_000 == q], np.hypot(*(pi - pj).T) + margin - R, 1e-9)
+    close(dense(term.linearize(v, ids), tr.layout.n), term_fd(term, v, ids))
+    assert "communication range" in term.describe(v, int(ids[np.argmax(vals)]), float(vals.max()))
 
 
 # --------------------------------------------------------------------------- linear rows
@@ -312,6 +344,24 @@ def represented_rows(tr: Transcription, v: np.ndarray) -> tuple[np.ndarray, np.n
             mid = normals[f_idx] @ np.asarray(tgt.position)
             lo[rows] = mid - apothem if nf % 2 == 0 else -np.inf
             hi[rows] = mid + apothem
+        elif kind == "formation_max_distance":
+            # robot a's segment against each later member b in turn: relative control points C_a - C_b
+            f = next(f for f in m.formations if robots[0] in f.robots)
+            a = f.robots.index(robots[0])
+            ga = segs[(robots[0], segname)]
+            p = C.shape[2]
+            partners = f.robots[a + 1:]
+            assert len(rows) == len(partners) * p * nrow_pt
+            apothem = f.max_distance * np.cos(np.pi / nf)
+            for k, rb in enumerate(partners):
+                gb = next(s for s in tr.timeline.segments if s.robot == rb and s.activity == ga.activity
+                          and s.kind == ga.kind)
+                r = rows[k * p * nrow_pt:(k + 1) * p * nrow_pt]
+                i_idx, f_idx = np.divmod(np.arange(p * nrow_pt), nrow_pt)
+                rel = (C[ga.gid] - C[gb.gid]).T[i_idx]
+                val[r] = np.einsum("ka,ka->k", normals[f_idx], rel)
+                lo[r] = -apothem if nf % 2 == 0 else -np.inf
+                hi[r] = apothem
     return val, lo, hi
 
 
@@ -328,7 +378,8 @@ def node_indicators(tr: Transcription) -> list[np.ndarray]:
     return out
 
 
-@pytest.mark.parametrize("name", ["two_robots_range", "one_robot_keep_out", "two_robots_equals", "paper"])
+@pytest.mark.parametrize("name", ["two_robots_range", "one_robot_keep_out", "two_robots_equals", "paper",
+                                  "paper@6", "paper@7", "formation_trio", "formation_trio@10"])
 def test_linear_rows_match_what_they_represent(name):
     tr = tr_of(name)
     A = tr.A.toarray()

@@ -15,35 +15,41 @@ if TYPE_CHECKING:
     from ntgdsl.transcription import Transcription
 
 
+def _both_ways(pairs) -> set[tuple[int, int]]:
+    return {(a, b) for a, b in pairs} | {(b, a) for a, b in pairs}
+
+
 def build_terms(tr: Transcription) -> list[Term]:
     """The nonlinear terms of a transcribed mission."""
     m = tr.mission
     terms: list[Term] = []
     if m.zones:
         terms.append(KeepOutTerm(tr))
-    together = simultaneous_segments(tr) if len(m.robots) > 1 else []
-    # members of a formation with offsets are translates of each other (linear rows): their distance is
-    # the constant |o_i - o_j|, so rows between them would be a plateau of identical copies
-    rigid: set[tuple[int, int]] = set()
+    # formations: a min distance above the separation gets rows of its own at common tau (one no larger
+    # adds nothing: the separation's rows on the same segments require it); members held at offsets are
+    # translates at the constant distance |o_i - o_j| (linear rows), where distance rows would be copies
+    formations: list[Term] = []
+    rigid: set[tuple[int, int]] = set()  # segment pairs of offset formations: no distance rows at all
+    stricter: set[tuple[int, int]] = set()  # segment pairs with a formation min distance above the separation
     for f in m.formations:
         if f.offsets is not None:
             segs = formation_segments(tr, f)
-            for a, b in combinations(range(len(f.robots)), 2):
-                rigid |= {(ga, gb) for ga, gb in zip(segs[a], segs[b])} | {(gb, ga) for ga, gb in zip(segs[a], segs[b])}
-    together = [p for p in together if (p[2], p[3]) not in rigid]
+            rigid |= _both_ways((ga, gb) for a, b in combinations(range(len(f.robots)), 2)
+                                for ga, gb in zip(segs[a], segs[b]))
+            continue
+        term = FormationDistanceTerm(tr, f)
+        if term.items and term.dmin > m.mission.separation:
+            formations.append(term)
+            stricter |= _both_ways((it[2], it[3]) for it in term.items)
+    together = [p for p in simultaneous_segments(tr) if (p[2], p[3]) not in rigid] if len(m.robots) > 1 else []
     for distance, sign in ((m.mission.separation, 1.0), (m.mission.communication_range, -1.0)):
         if len(m.robots) > 1 and distance is not None and (distance > 0 or sign < 0):
             terms.append(SeparationTerm(tr, distance, sign))
-            if together:  # the same bound again at common tau where two robots keep one schedule
-                terms.append(SimultaneousDistanceTerm(tr, together, distance, sign))
-    for f in m.formations:
-        if f.offsets is not None:
-            continue
-        term = FormationDistanceTerm(tr, f)
-        # a min distance no larger than the separation adds nothing: the separation's rows on the same
-        # simultaneous segments already require it (and identical rows would make the QP degenerate)
-        if term.items and term.dmin > m.mission.separation:
-            terms.append(term)
+            # the same bound again at common tau where two robots keep one schedule
+            mine = [p for p in together if sign < 0 or (p[2], p[3]) not in stricter]
+            if mine:
+                terms.append(SimultaneousDistanceTerm(tr, mine, distance, sign))
+    terms += formations
     for ri, robot in enumerate(m.robots):
         terms += MODELS[robot.dynamics].terms(tr, ri)
     return terms

@@ -57,4 +57,4 @@ class FormationDistanceTerm(SimultaneousDistanceTerm):
     def describe(self, v, row_id, value):
         names, segs, t, dist, margin = self.where(v, row_id)
         return (f"formation '{self.f.name}': {names} at t = {t:.2f} s ({segs}): distance {dist:.3g} m "
-                f"< min_distance {self.dmin:g} m (+{margin:.2g} m sampling margin)")
+                f"< min_distance {self.dmin:g} m + {margin:.2g} m sampling margin")

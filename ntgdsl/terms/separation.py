@@ -169,9 +169,9 @@ class SeparationTerm(Term):
         dist = self.distance + self.sign * self.delta[pk] - self.sign * value
         if self.sign > 0:
             return (f"separation: {names[0]} and {names[1]} at t = {t:.2f} s ({', '.join(where)}): "
-                    f"distance {dist:.3g} m < {self.distance:g} m (+{self.delta[pk]:.2g} m sampling margin)")
+                    f"distance {dist:.3g} m < {self.distance:g} m + {self.delta[pk]:.2g} m sampling margin")
         return (f"communication range: {names[0]} and {names[1]} at t = {t:.2f} s ({', '.join(where)}): "
-                f"distance {dist:.3g} m > {self.distance:g} m (-{self.delta[pk]:.2g} m sampling margin)")
+                f"distance {dist:.3g} m > {self.distance:g} m - {self.delta[pk]:.2g} m sampling margin")
 
 
 def simultaneous_segments(tr) -> list[tuple[int, int, int, int]]:
@@ -207,10 +207,12 @@ class SimultaneousDistanceTerm(Term):
     margin of beta T makes the bound hold between samples too; it is never below the
     absolute-time grid's delta = (v_i + v_j) / (2 rate) (and equals it up to T = 2 T_ref), so
     on simultaneous segments these rows, not the absolute-time ones, are the binding ones. They
-    depend on the two segments' coefficients and, through the margin, linearly on T: their
-    half-plane linearization stays an inner approximation however far the durations move, where absolute-time rows (:class:`SeparationTerm`) slide through the
-    segments as durations change and, linearized, let large steps collide (two robots that
-    strike one target together).
+    depend on the two segments' coefficients and, through the margin, on T (linearly on either side
+    of T = 2 T_ref). For a minimum distance the half-plane of the linearization is an inner
+    approximation in the coefficients (for a range, as always for ``|r| <= R``, an outer one), and
+    a change of durations does not move the samples: absolute-time rows (:class:`SeparationTerm`)
+    slide through the segments as durations change and, linearized, let large steps collide (two
+    robots that strike one target together).
     """
 
     kind: ClassVar[str] = "separation"
@@ -304,6 +306,6 @@ class SimultaneousDistanceTerm(Term):
         names, segs, t, dist, margin = self.where(v, row_id)
         if self.sign > 0:
             return (f"separation: {names} at t = {t:.2f} s ({segs}, together): "
-                    f"distance {dist:.3g} m < {self.distance:g} m (+{margin:.2g} m sampling margin)")
+                    f"distance {dist:.3g} m < {self.distance:g} m + {margin:.2g} m sampling margin")
         return (f"communication range: {names} at t = {t:.2f} s ({segs}, together): "
-                f"distance {dist:.3g} m > {self.distance:g} m (-{margin:.2g} m sampling margin)")
+                f"distance {dist:.3g} m > {self.distance:g} m - {margin:.2g} m sampling margin")
