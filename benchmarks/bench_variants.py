@@ -26,14 +26,22 @@ from ntgdsl.verify import verify
 
 
 def shifted(base: Mission, seed: int) -> Mission:
-    """Targets moved by up to 4 m and starts by up to 6 m per axis (uniform, seeded)."""
+    """Targets moved by up to 4 m and starts by up to 6 m per axis (uniform, seeded), redrawn until the
+    starts are still feasible: pairwise at least the largest required distance + 1 m apart (closer
+    starts make a mission infeasible at t = 0, which says nothing about the solver)."""
     rng = np.random.default_rng(seed)
-    d = base.model_dump()
-    for t in d["targets"]:
-        t["position"] = [x + rng.uniform(-4.0, 4.0) for x in t["position"]]
-    for r in d["robots"]:
-        r["start"] = [x + rng.uniform(-6.0, 6.0) for x in r["start"]]
-    return Mission.model_validate(d)
+    need = max([base.mission.separation] + [f.min_distance or 0.0 for f in base.formations]) + 1.0
+    for _ in range(1000):
+        d = base.model_dump()
+        for t in d["targets"]:
+            t["position"] = [x + rng.uniform(-4.0, 4.0) for x in t["position"]]
+        for r in d["robots"]:
+            r["start"] = [x + rng.uniform(-6.0, 6.0) for x in r["start"]]
+        starts = np.array([r["start"] for r in d["robots"]])
+        gaps = [np.hypot(*(starts[i] - starts[j])) for i in range(len(starts)) for j in range(i)]
+        if min(gaps, default=np.inf) >= need:
+            return Mission.model_validate(d)
+    raise ValueError(f"{base.name}: no shifted copy keeps the starts {need:g} m apart")
 
 
 def rotated(base: Mission, degrees: float) -> Mission:

@@ -81,12 +81,18 @@ def detour(a: np.ndarray, b: np.ndarray, zones: list[tuple[np.ndarray, float]], 
 
 
 def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
-    """Initial polyline of every transit segment, around the keep-out zones."""
+    """Initial polyline of every transit segment, around the keep-out zones.
+
+    Members of a formation fly to its activity on one polyline, shifted by each member's offset
+    from the group's mean start: on their own, two members on either side of the line through a
+    zone's centre would pass it on opposite sides and tear the formation apart.
+    """
     m = tr.mission
     places = _places(tr)
     out = {}
+    ends = {}  # transit gid -> (where it starts, its entry point, departure points)
     for ri, robot in enumerate(m.robots):
-        zones = [(np.asarray(z.center, dtype=float), z.radius + robot.safety_radius + 2.0) for z in m.zones]
+        zones = _zones(m, robot.safety_radius)
         here = np.asarray(robot.start, dtype=float)
         for k, g in enumerate(tr.timeline.robot_segments[ri]):
             if tr.timeline.segments[g].kind == "transit":
@@ -94,8 +100,27 @@ def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
                 # leave the start as the model must (a unicycle along its heading), then go straight
                 lead = MODELS[robot.dynamics].departure(robot, entry) if k == 0 else []
                 out[g] = [here] + lead[:-1] + detour(lead[-1], entry, zones) if lead else detour(here, entry, zones)
+                ends[g] = (lead[-1] if lead else here, entry, [here] + lead[:-1])
                 here = exit_
+    for f in m.formations:
+        members = [next(i for i, r in enumerate(m.robots) if r.name == name) for name in f.robots]
+        group = [next((g for g in tr.timeline.robot_segments[ri] if tr.timeline.segments[g].kind == "transit"
+                       and tr.timeline.segments[g].activity == f.activity), None) for ri in members]
+        if None in group or not m.zones:
+            continue
+        a = np.array([ends[g][0] for g in group])
+        b = np.array([ends[g][1] for g in group])
+        zones = _zones(m, max(m.robots[ri].safety_radius for ri in members))
+        via = detour(a.mean(axis=0), b.mean(axis=0), zones)[1:-1]
+        for g, ai, bi in zip(group, a, b):
+            shift = ai - a.mean(axis=0)
+            out[g] = ends[g][2] + [ai] + [p + shift for p in via] + [bi]
     return out
+
+
+def _zones(m, safety_radius: float) -> list[tuple[np.ndarray, float]]:
+    """Keep-out circles (centre, radius) the initial guess stays out of: zone, safety radius and 2 m."""
+    return [(np.asarray(z.center, dtype=float), z.radius + safety_radius + 2.0) for z in m.zones]
 
 
 def _length(path: list[np.ndarray]) -> np.ndarray:

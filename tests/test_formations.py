@@ -172,3 +172,59 @@ def test_rigid_formation_members_get_no_distance_rows():
     assert len(form.items) == 3 * 2  # three pairs, transit and action
     # its min distance 1.5 m exceeds the 1 m separation: the separation adds no rows of its own there
     assert not [t for t in trio.terms if type(t) is SimultaneousDistanceTerm]
+
+
+def _pair_around_zone() -> str:
+    """Two robots in formation from (0, -3) and (0, 3) to a target at (100, 0), a zone of radius 10 at (50, 0):
+    each robot's own straight line passes the zone's centre on a different side."""
+    robots = "".join(f"""
+[[robots]]
+name = "{name}"
+start = [0.0, {y!r}]
+max_input = [10.0, 10.0]
+activities = [{{ name = "go", target = "t", min_duration = 1.0 }}]
+""" for name, y in (("r1", -3.0), ("r2", 3.0)))
+    return small._header("pair_around_zone", "a formation meets a zone head on", separation=1.0) + """
+[[targets]]
+name = "t"
+position = [100.0, 0.0]
+radius = 5.0
+
+[[zones]]
+name = "z"
+center = [50.0, 0.0]
+radius = 10.0
+""" + robots + """
+[[formations]]
+name = "pair"
+robots = ["r1", "r2"]
+activity = "go"
+phase = "transit"
+min_distance = 2.0
+max_distance = 8.0
+"""
+
+
+def test_formation_members_detour_on_one_side():
+    """The initial guess flies a formation around a zone on one side (its members' polylines are one
+    polyline shifted by their start offsets): on their own the two members would split around the zone,
+    which no max_distance allows. The mission then solves and verifies."""
+    from ntgdsl.initial_guess import _paths, detour
+
+    m = ntgdsl.loads_mission(_pair_around_zone(), source="<pair_around_zone>")
+    tr = ntgdsl.transcribe(m)
+    # alone, each member passes on its own side of the line y = 0
+    alone = [detour(np.array([0.0, y]), np.array([100.0, 0.0]), [(np.array([50.0, 0.0]), 13.0)]) for y in (-3.0, 3.0)]
+    assert np.sign(alone[0][1][1]) != np.sign(alone[1][1][1])
+    paths = _paths(tr)
+    transits = [g for g in paths if tr.timeline.segments[g].kind == "transit"]
+    vias = [np.array(paths[g][1:-1]) for g in transits]
+    assert all(len(vp) for vp in vias)
+    sides = {int(np.sign(vp[:, 1].mean())) for vp in vias}
+    assert len(sides) == 1 and 0 not in sides
+    for vp, g in zip(vias, transits):  # same shape, shifted by the start offset (+-3 m in y)
+        shift = np.asarray(paths[g][0]) - np.asarray(paths[transits[0]][0])
+        np.testing.assert_allclose(vp - vias[0], np.broadcast_to(shift, vp.shape), atol=1e-12)
+    sol = ntgdsl.solve(m, backend="piqp")
+    assert sol.converged, sol.result.violations[:3]
+    assert verify(sol).ok
