@@ -113,9 +113,12 @@ def show_qp(file: Annotated[Path, typer.Argument(help="Mission TOML file.")]) ->
     except (MissionError, TemporalInconsistency) as e:
         _report_error(e)
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    qp, kinds = Sqp(tr).build_qp(initial_guess(tr))
+    sqp = Sqp(tr)
+    qp, kinds = sqp.build_qp(initial_guess(tr))
+    n_bounds = int(sqp.bound_rows.sum())
     table = Table(title=f"{file}: first QP — {qp.n} variables ({tr.layout.n} NLP + {qp.n - tr.layout.n} slacks), "
-                        f"{qp.m} rows, nnz(P) {qp.P.nnz}, nnz(A) {qp.A.nnz}", title_justify="left")
+                        f"{qp.m} rows (and {n_bounds} single-variable rows as variable bounds), "
+                        f"nnz(P) {qp.P.nnz}, nnz(A) {qp.A.nnz}", title_justify="left")
     table.add_column("row kind")
     table.add_column("rows", justify="right")
     table.add_column("nnz", justify="right")

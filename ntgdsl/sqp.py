@@ -184,6 +184,11 @@ class Sqp:
         self.screen_base = max(tr.mission.mission.separation, 5.0)
         self.screen = self.screen_base
 
+    @property
+    def bound_rows(self) -> np.ndarray:
+        """Mask of the linear rows (``tr.A``) with a single nonzero that the QP holds as variable bounds."""
+        return self._bound_rows
+
     # --------------------------------------------------------------- evaluation
     def violation_terms(self, v: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """(ids, values) of every nonlinear row of every term."""

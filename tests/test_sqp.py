@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,10 @@ def test_qp_command_describes_rows(paper_mission_path) -> None:
     r = CliRunner().invoke(app, ["qp", str(paper_mission_path)])
     assert r.exit_code == 0, r.output
     assert "first QP" in r.output and "target_region" in r.output and "separation" in r.output
+    # bounds: the paper's 7 actions x 15 control points x (the x slab, the y slab), and a least duration
+    # for each of its 14 segments (actions: min_duration; transits: distance over the speed bound)
+    found = re.search(r"and (\d+) single-variable rows as variable bounds", " ".join(r.output.split()))
+    assert found and int(found.group(1)) == 7 * 15 * 2 + 14
 
 
 def test_qp_command_bad_file_exits_2(tmp_path) -> None:
