@@ -113,47 +113,45 @@ class SeparationTerm(Term):
 
     def linearize(self, v, ids):
         L, p = self.tr.layout, self.tr.basis.n_coefficients
+        ids = np.asarray(ids, dtype=int)
         pair_of, k_of = ids // _BIG, ids % _BIG
-        bound = self._bound()
-        rows, cols, vals, value = [], [], [], np.empty(len(ids))
-        grid = self._at(v, max(len(self._grid(v)), int(k_of.max(initial=0)) + 1))
-        for pk in np.unique(pair_of):
-            sel = np.flatnonzero(pair_of == pk)
-            i, j = self.pairs[pk]
-            kk = k_of[sel]
-            Pi, Pj = ({key: (a if key in ("T", "gids") else a[kk]) for key, a in grid[r].items()} for r in (i, j))
-            d = Pi["p"] - Pj["p"]
-            dist = np.hypot(d[:, 0], d[:, 1])
-            nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
-            value[sel] = self.sign * (bound[pk] - dist)
-            # d(c)/d(p_i) = -sign * n,  d(c)/d(p_j) = +sign * n
-            for info, s in ((Pi, -self.sign), (Pj, self.sign)):
-                g = info["seg"]
-                base = g * 2 * p
-                n = len(sel)
-                B0 = self.tr.basis.collocation_dense(info["tau"], 0)
-                c_cols = base[:, None] + np.arange(2 * p)[None, :]
-                c_vals = s * np.concatenate([nrm[:, :1] * B0, nrm[:, 1:] * B0], axis=1)
-                # durations of this robot: l < local -> -dp/T, l == local -> -tau dp/T, later -> 0 (kept, pattern)
-                gids, T = info["gids"], info["T"]
-                nl = len(gids)
-                loc = info["local"]
-                Tk = T[loc]
-                ndp = np.einsum("ka,ka->k", nrm, info["dp"]) / Tk  # n . dp / T
-                lidx = np.arange(nl)[None, :]
-                coef = np.where(lidx < loc[:, None], -1.0, np.where(lidx == loc[:, None], -info["tau"][:, None], 0.0))
-                coef[info["parked"]] = 0.0
-                t_vals = s * coef * ndp[:, None]
-                t_cols = np.broadcast_to(L.T_slice.start + gids[None, :], (n, nl))
-                # only the k basis functions alive at tau carry entries; durations up to the segment
-                keep = np.concatenate([B0 != 0, B0 != 0, lidx <= loc[:, None]], axis=1)
-                keep[info["parked"], 2 * p:] = False
-                rr = np.broadcast_to(sel[:, None], keep.shape)
-                rows.append(rr[keep])
-                cols.append(np.concatenate([c_cols, t_cols], axis=1)[keep])
-                vals.append(np.concatenate([c_vals, t_vals], axis=1)[keep])
-        if not rows:
-            return Linearization(ids, value, np.zeros(0, int), np.zeros(0, int), np.zeros(0))
+        n = len(ids)
+        if not n:
+            return Linearization(ids, np.zeros(0), np.zeros(0, int), np.zeros(0, int), np.zeros(0))
+        grid = self._at(v, max(len(self._grid(v)), int(k_of.max()) + 1))
+        # every robot's samples stacked (robots, K, ...), its durations padded to the longest schedule
+        P, DP = (np.stack([g[key] for g in grid]) for key in ("p", "dp"))
+        SEG, LOC, TAU, PARK = (np.stack([g[key] for g in grid]) for key in ("seg", "local", "tau", "parked"))
+        nl = np.array([len(g["gids"]) for g in grid])
+        GID = np.zeros((len(grid), nl.max()), dtype=int)
+        for r, g in enumerate(grid):
+            GID[r, : nl[r]] = g["gids"]
+        ri, rj = self._pi[pair_of], self._pj[pair_of]
+        d = P[ri, k_of] - P[rj, k_of]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
+        value = self.sign * (self._bound()[pair_of] - dist)
+        T = v[L.T_slice]
+        lidx = np.arange(nl.max())[None, :]
+        rows, cols, vals = [], [], []
+        # d(c)/d(p_i) = -sign * n,  d(c)/d(p_j) = +sign * n
+        for ro, s in ((ri, -self.sign), (rj, self.sign)):
+            seg, loc, tau, parked = SEG[ro, k_of], LOC[ro, k_of], TAU[ro, k_of], PARK[ro, k_of]
+            B0 = self.tr.basis.collocation_dense(tau, 0)
+            c_cols = (seg * 2 * p)[:, None] + np.arange(2 * p)[None, :]
+            c_vals = s * np.concatenate([nrm[:, :1] * B0, nrm[:, 1:] * B0], axis=1)
+            # durations of this robot: l < local -> -dp/T, l == local -> -tau dp/T, later -> 0
+            ndp = np.einsum("ka,ka->k", nrm, DP[ro, k_of]) / T[seg]  # n . dp / T
+            coef = np.where(lidx < loc[:, None], -1.0, np.where(lidx == loc[:, None], -tau[:, None], 0.0))
+            t_vals = s * coef * ndp[:, None]
+            t_cols = L.T_slice.start + GID[ro]
+            # only the k basis functions alive at tau carry entries; durations up to the segment (none parked)
+            t_keep = (lidx <= loc[:, None]) & (lidx < nl[ro][:, None]) & ~parked[:, None]
+            keep = np.concatenate([B0 != 0, B0 != 0, t_keep], axis=1)
+            rr = np.broadcast_to(np.arange(n)[:, None], keep.shape)
+            rows.append(rr[keep])
+            cols.append(np.concatenate([c_cols, t_cols], axis=1)[keep])
+            vals.append(np.concatenate([c_vals, t_vals], axis=1)[keep])
         return Linearization(ids, value, np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
 
     def describe(self, v, row_id, value):
