@@ -11,7 +11,9 @@ step d and slacks s >= 0:
 
 (w: row weights, 1 except where a row set changes with v; sigma_j is 1 [m] for
 coefficients and 2/v_ref [s] for durations). Linear rows are
-exact and hard: the start is projected onto them once and every step keeps them.
+exact and hard: the start is projected onto them once and every step keeps them;
+those with a single nonzero (minimum durations, target slabs along x or y) enter as
+bounds on d_j, intersected with the trust box.
 Slacks make every QP feasible. Nonlinear rows enter when they may become active
 (value above minus a screening distance) or were violated at a rejected trial.
 
