@@ -183,3 +183,24 @@ def test_unknown_backend_lists_installed(bad):
 def test_solve_with_unknown_backend_raises_before_solving():
     with pytest.raises(UnknownBackend, match="installed: .*piqp"):
         ntgdsl.solve(small.load("one_robot_one_target"), backend="nope")
+
+
+def test_qpsolvers_inaccurate_step_is_usable_and_quiet(qp, reference):
+    """qpsolvers reports found = False when OSQP stops short ("solved inaccurate", iteration limit) but
+    still returns its x: that is a step of reduced accuracy, as the native backends report it (the SQP's
+    ratio test judges it), not a failure, and the solver's warning goes to the log, not to the user."""
+    import warnings
+
+    if "qpsolvers:osqp" not in available_backends():
+        pytest.skip("qpsolvers has no osqp here")
+    backend = make_backend("qpsolvers:osqp", 1e-12)
+    backend._options = lambda: dict(eps_abs=1e-12, eps_rel=1e-12, max_iter=5, polishing=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = backend.solve(qp)
+    assert not [w for w in caught if "OSQP" in str(w.message)]
+    assert res.status is QPStatus.INACCURATE and res.status.usable
+    assert res.x is not None and np.all(np.isfinite(res.x)) and res.x.shape == (qp.n,)
+    assert np.abs(res.x - reference.x).max() > 1e-9  # really stopped short
+    # with the usual settings the same backend solves it
+    assert make_backend("qpsolvers:osqp", 1e-9).solve(qp).status is QPStatus.SOLVED

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import logging
 import time
+import warnings
 from typing import ClassVar
 
 import numpy as np
@@ -10,6 +12,8 @@ import numpy as np
 from ntgdsl.backends.base import QPBackend
 from ntgdsl.errors import BackendError
 from ntgdsl.qp import QP, QPResult, QPStatus
+
+log = logging.getLogger(__name__)
 
 
 def installed() -> list[str]:
@@ -61,12 +65,21 @@ class QpsolversBackend(QPBackend):
         setup = time.perf_counter() - t0
         t1 = time.perf_counter()
         try:
-            sol = qpsolvers.solve_problem(prob, solver=self.solver, initvals=x0, verbose=False, **self._options())
+            # the library never prints: solvers' warnings ("OSQP exited with status ...") go to the log
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                sol = qpsolvers.solve_problem(prob, solver=self.solver, initvals=x0, verbose=False, **self._options())
         except Exception as e:
             raise BackendError(f"qpsolvers:{self.solver} failed: {e}") from e
         wall = time.perf_counter() - t1
-        if not sol.found or sol.x is None:
+        for w in caught:
+            log.debug("qpsolvers:%s: %s", self.solver, w.message)
+        x = None if sol.x is None else np.asarray(sol.x, dtype=float)
+        if x is None or x.shape != (qp.n,) or not np.all(np.isfinite(x)):
             return QPResult(QPStatus.FAILED, None, setup_time=setup, solve_time=wall, raw_status="not found")
+        # not "found" but a finite x (OSQP "solved inaccurate", an iteration limit): a step of reduced
+        # accuracy, as the native backends report it; the SQP's ratio test judges it
+        status = QPStatus.SOLVED if sol.found else QPStatus.INACCURATE
         y = np.zeros(qp.m)
         if sol.y is not None and eq.any():
             y[eq] = sol.y
@@ -78,5 +91,5 @@ class QpsolversBackend(QPBackend):
         extras = sol.extras if isinstance(sol.extras, dict) else {}
         info = extras.get("info")
         iters = int(getattr(info, "iter", 0) or extras.get("iter", 0) or 0)
-        return QPResult(QPStatus.SOLVED, np.asarray(sol.x), y, sol.z_box, iterations=iters, setup_time=setup,
-                        solve_time=wall, raw_status="found")
+        return QPResult(status, x, y, sol.z_box, iterations=iters, setup_time=setup,
+                        solve_time=wall, raw_status="found" if sol.found else "not found (x returned)")
