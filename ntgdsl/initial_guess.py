@@ -90,7 +90,7 @@ def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
     m = tr.mission
     places = _places(tr)
     out = {}
-    ends = {}  # transit gid -> (where it starts, its entry point, departure points)
+    ends = {}  # transit gid -> (where its straight part starts, its entry point, departure points before that)
     for ri, robot in enumerate(m.robots):
         zones = _zones(m, robot.safety_radius)
         here = np.asarray(robot.start, dtype=float)
@@ -100,7 +100,7 @@ def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
                 # leave the start as the model must (a unicycle along its heading), then go straight
                 lead = MODELS[robot.dynamics].departure(robot, entry) if k == 0 else []
                 out[g] = [here] + lead[:-1] + detour(lead[-1], entry, zones) if lead else detour(here, entry, zones)
-                ends[g] = (lead[-1] if lead else here, entry, [here] + lead[:-1])
+                ends[g] = (lead[-1] if lead else here, entry, [here] + lead[:-1] if lead else [])
                 here = exit_
     for f in m.formations:
         members = [next(i for i, r in enumerate(m.robots) if r.name == name) for name in f.robots]

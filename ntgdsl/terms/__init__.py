@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from itertools import combinations
 from typing import TYPE_CHECKING
 
 from ntgdsl.dynamics import MODELS
 from ntgdsl.terms.base import Linearization, Term
-from ntgdsl.terms.formation import FormationDistanceTerm, formation_segments
+from ntgdsl.terms.formation import FormationDistanceTerm, member_pairs
 from ntgdsl.terms.keep_out import KeepOutTerm
 from ntgdsl.terms.separation import SeparationTerm, SimultaneousDistanceTerm, simultaneous_segments
 
@@ -33,9 +32,7 @@ def build_terms(tr: Transcription) -> list[Term]:
     stricter: set[tuple[int, int]] = set()  # segment pairs with a formation min distance above the separation
     for f in m.formations:
         if f.offsets is not None:
-            segs = formation_segments(tr, f)
-            rigid |= _both_ways((ga, gb) for a, b in combinations(range(len(f.robots)), 2)
-                                for ga, gb in zip(segs[a], segs[b]))
+            rigid |= _both_ways((gi, gj) for _, _, gi, gj in member_pairs(tr, f))
             continue
         term = FormationDistanceTerm(tr, f)
         if term.items and term.dmin > m.mission.separation:

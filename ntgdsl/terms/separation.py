@@ -293,8 +293,7 @@ class SimultaneousDistanceTerm(Term):
         q, k = divmod(int(row_id), _BIG)
         ri, rj, gi, gj, tau = self.items[q][:5]
         tl, T = self.tr.timeline, v[self.tr.layout.T_slice]
-        gids = list(tl.robot_segments[ri])
-        t = float(T[gids[: gids.index(gi)]].sum() + tau[k] * T[gi])
+        t = float(tl.boundaries(T)[ri][tl.segments[gi].index] + tau[k] * T[gi])
         d, _ = self._diff(v, q, np.array([k]))
         names = " and ".join(self.tr.mission.robots[r].name for r in (ri, rj))
         segs = f"{tl.segments[gi].robot} in {tl.segments[gi].name}, {tl.segments[gj].robot} in {tl.segments[gj].name}"
