@@ -37,7 +37,7 @@ def build_terms(tr: Transcription) -> list[Term]:
         term = FormationDistanceTerm(tr, f)
         if term.items and term.dmin > m.mission.separation:
             formations.append(term)
-            stricter |= _both_ways((it[2], it[3]) for it in term.items)
+            stricter |= _both_ways((it.gi, it.gj) for it in term.items)
     together = [p for p in simultaneous_segments(tr) if (p[2], p[3]) not in rigid] if len(m.robots) > 1 else []
     for distance, sign in ((m.mission.separation, 1.0), (m.mission.communication_range, -1.0)):
         if len(m.robots) > 1 and distance is not None and (distance > 0 or sign < 0):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from itertools import combinations
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -189,6 +189,19 @@ def simultaneous_segments(tr) -> list[tuple[int, int, int, int]]:
     return [(int(robot[a]), int(robot[b]), int(a), int(b)) for a, b in zip(gi, gj)]
 
 
+class _Together(NamedTuple):
+    """Two robots' simultaneous segments and the samples of their distance rows."""
+
+    ri: int  # robot i < robot j
+    rj: int
+    gi: int  # segment of robot i
+    gj: int  # segment of robot j
+    tau: np.ndarray  # samples
+    B: np.ndarray  # (len(tau), p) basis rows there
+    beta: float  # [m/s] margin per second of the segment's duration
+    delta: float  # [m] the absolute-time grid's margin, the least one
+
+
 class SimultaneousDistanceTerm(Term):
     r"""A distance bound between two robots on segments that share their timing, at common tau.
 
@@ -223,27 +236,26 @@ class SimultaneousDistanceTerm(Term):
         self.distance = distance
         rate = tr.mission.solver.separation_rate
         speed = tr.speed
-        # (robot i, robot j, segment of i, segment of j, tau samples, basis rows there, beta, delta)
-        self.items = []
+        self.items: list[_Together] = []
         for ri, rj, gi, gj in pairs:
             K = max(2, int(np.ceil(2.0 * tr.reference_durations[gi] * rate))) + 1
             tau = np.linspace(0.0, 1.0, K)
             beta = (speed[ri] + speed[rj]) / (K - 1) / 2
             delta = (speed[ri] + speed[rj]) / rate / 2
-            self.items.append((ri, rj, gi, gj, tau, tr.basis.collocation_dense(tau, 0), beta, delta))
+            self.items.append(_Together(ri, rj, gi, gj, tau, tr.basis.collocation_dense(tau, 0), beta, delta))
 
     def margin(self, v, q: int) -> tuple[float, float]:
         """Item q's sampling margin max(delta, beta T) [m] at v, and its derivative in T [m/s]."""
-        beta, delta = self.items[q][6], self.items[q][7]
-        bT = beta * float(v[self.tr.layout.T_slice.start + self.items[q][2]])
-        return (bT, beta) if bT > delta else (delta, 0.0)
+        it = self.items[q]
+        bT = it.beta * float(v[self.tr.layout.T_slice.start + it.gi])
+        return (bT, it.beta) if bT > it.delta else (it.delta, 0.0)
 
     def _diff(self, v, q: int, k=slice(None)) -> tuple[np.ndarray, np.ndarray]:
         """p_i - p_j (K, 2) [m] at item q's samples k, and the basis rows there."""
-        _, _, gi, gj, _, B = self.items[q][:6]
+        it = self.items[q]
         C = self.tr.layout.coefficients(v)
-        Bk = B[k]
-        return Bk @ (C[gi] - C[gj]).T, Bk
+        Bk = it.B[k]
+        return Bk @ (C[it.gi] - C[it.gj]).T, Bk
 
     def values(self, v):
         ids, vals = [], []
@@ -266,7 +278,7 @@ class SimultaneousDistanceTerm(Term):
         rows, cols, vals = [], [], []
         for q in np.unique(q_of):
             sel = np.flatnonzero(q_of == q)
-            _, _, gi, gj = self.items[q][:4]
+            gi, gj = self.items[q].gi, self.items[q].gj
             mq, dm = self.margin(v, int(q))
             d, Bk = self._diff(v, int(q), k_of[sel])
             dist = np.hypot(d[:, 0], d[:, 1])
@@ -291,7 +303,7 @@ class SimultaneousDistanceTerm(Term):
     def where(self, v, row_id: int) -> tuple[str, str, float, float, float]:
         """(robot names, the two segments, time t [s], distance [m], sampling margin [m]) of a row."""
         q, k = divmod(int(row_id), _BIG)
-        ri, rj, gi, gj, tau = self.items[q][:5]
+        ri, rj, gi, gj, tau = self.items[q].ri, self.items[q].rj, self.items[q].gi, self.items[q].gj, self.items[q].tau
         tl, T = self.tr.timeline, v[self.tr.layout.T_slice]
         t = float(tl.boundaries(T)[ri][tl.segments[gi].index] + tau[k] * T[gi])
         d, _ = self._diff(v, q, np.array([k]))
