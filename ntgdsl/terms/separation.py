@@ -303,12 +303,13 @@ class SimultaneousDistanceTerm(Term):
     def where(self, v, row_id: int) -> tuple[str, str, float, float, float]:
         """(robot names, the two segments, time t [s], distance [m], sampling margin [m]) of a row."""
         q, k = divmod(int(row_id), _BIG)
-        ri, rj, gi, gj, tau = self.items[q].ri, self.items[q].rj, self.items[q].gi, self.items[q].gj, self.items[q].tau
+        it = self.items[q]
         tl, T = self.tr.timeline, v[self.tr.layout.T_slice]
-        t = float(tl.boundaries(T)[ri][tl.segments[gi].index] + tau[k] * T[gi])
+        t = float(tl.boundaries(T)[it.ri][tl.segments[it.gi].index] + it.tau[k] * T[it.gi])
         d, _ = self._diff(v, q, np.array([k]))
-        names = " and ".join(self.tr.mission.robots[r].name for r in (ri, rj))
-        segs = f"{tl.segments[gi].robot} in {tl.segments[gi].name}, {tl.segments[gj].robot} in {tl.segments[gj].name}"
+        names = " and ".join(self.tr.mission.robots[r].name for r in (it.ri, it.rj))
+        a, b = tl.segments[it.gi], tl.segments[it.gj]
+        segs = f"{a.robot} in {a.name}, {b.robot} in {b.name}"
         return names, segs, t, float(np.hypot(*d[0])), self.margin(v, q)[0]
 
     def describe(self, v, row_id, value):
