@@ -14,15 +14,14 @@ from typing import TYPE_CHECKING, Annotated, Any, Callable, Hashable, Iterator, 
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.text import Text
+
+from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error
 
 if TYPE_CHECKING:
     from ntgdsl.batch import Outcome
     from ntgdsl.solve_file import FileResult
 
-EXIT_OK, EXIT_NO_SOLUTION, EXIT_BAD_INPUT = 0, 1, 2
 
-_err = Console(stderr=True, soft_wrap=True)
 
 JobsOption = Annotated[Optional[int], typer.Option(
     "--jobs", "-j", min=1, show_default=False,
@@ -32,12 +31,6 @@ SchedulerOption = Annotated[Optional[str], typer.Option(
     "--scheduler", show_default=False, metavar="ADDRESS",
     help="Solve on a Dask cluster: the scheduler's address (tcp://HOST:PORT, as `dask scheduler` prints it), or "
          "'local' to start one on this machine (127.0.0.1) for the run. Needs Dask (the 'cluster' extra of ntg).")]
-
-
-def error(message: str, console: Console = _err) -> None:
-    """Each line of ``message`` as ``error: …`` on stderr."""
-    for line in message.splitlines():
-        console.print(Text.assemble(("error", "bold red"), ": ", line), highlight=False)
 
 
 @contextmanager
@@ -73,7 +66,7 @@ class TaskBar:
     rather than by a thread of its own, so worker processes forked meanwhile inherit no thread.
     """
 
-    def __init__(self, title: str, total: int, enabled: bool, console: Console = _err, transient: bool = False) -> None:
+    def __init__(self, title: str, total: int, enabled: bool, console: Console = err, transient: bool = False) -> None:
         self._bar = None
         self._running: dict[Hashable, str] = {}
         if enabled:
@@ -150,7 +143,7 @@ def solve_files(files: list[Path], backend: str | None, log_targets: dict[Path, 
     from ntgdsl.batch import Serial, Task, run_tasks
     from ntgdsl.solve_file import logged_solve_time, read_text, solve_file
 
-    bar = TaskBar("solve", len(files), enabled=_err.is_terminal and not quiet, transient=True)
+    bar = TaskBar("solve", len(files), enabled=err.is_terminal and not quiet, transient=True)
     serial = isinstance(executor, Serial)
 
     def progress(path: str) -> Callable[..., None] | None:
@@ -187,7 +180,7 @@ def solve_files(files: list[Path], backend: str | None, log_targets: dict[Path, 
 
                     r.record["layout"] = str(write_layout_next_to(target))
             except OSError as e:
-                error(f"{target}: cannot write the log: {e.strerror or e}", bar.console or _err)
+                error(f"{target}: cannot write the log: {e.strerror or e}", bar.console or err)
                 code = EXIT_BAD_INPUT
             r.log = None
         show(r)

@@ -16,23 +16,12 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
-from rich.text import Text
 
 from cli.batch import JobsOption, SchedulerOption, TaskBar, executor_for
+from cli.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK, err, error, out
 from ntgdsl.errors import MissionError, TemporalInconsistency
-
-EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 2, 130
-
-_out = Console(soft_wrap=True)
-_err = Console(stderr=True, soft_wrap=True)
-
-
-def _error(message: str) -> None:
-    for line in message.splitlines():
-        _err.print(Text.assemble(("error", "bold red"), ": ", line), highlight=False)
 
 
 def parse_backends(text: str | None) -> list[str]:
@@ -82,20 +71,26 @@ def compare(
     """
     from ntgdsl.backends import known_backend_syntax
     from ntgdsl.mission import load_mission
-    from ntgdsl.report import (HARD_LIMIT_FACTOR, HARD_LIMIT_GRACE, command_line, environment, run_comparison,
-                               write_report)
+    from ntgdsl.report import (
+        HARD_LIMIT_FACTOR,
+        HARD_LIMIT_GRACE,
+        command_line,
+        environment,
+        run_comparison,
+        write_report,
+    )
     from ntgdsl.temporal import check_temporal
 
     if not (math.isfinite(time_limit) and time_limit > 0):
-        _error(f"--time-limit must be a positive number of seconds, got {time_limit:g}")
+        error(f"--time-limit must be a positive number of seconds, got {time_limit:g}")
         raise typer.Exit(EXIT_BAD_INPUT)
     if not isolate and (jobs is not None and jobs > 1 or scheduler is not None):
-        _error("--in-process solves in this process, one at a time: it cannot go with --jobs N or --scheduler")
+        error("--in-process solves in this process, one at a time: it cannot go with --jobs N or --scheduler")
         raise typer.Exit(EXIT_BAD_INPUT)
     names = parse_backends(backends)
     directory = output if output is not None else Path("logs") / f"compare-{datetime.now():%Y%m%d-%H%M%S}"
     if directory.exists() and not directory.is_dir():
-        _error(f"--output {directory} is a file; give a directory")
+        error(f"--output {directory} is a file; give a directory")
         raise typer.Exit(EXIT_BAD_INPUT)
 
     # every mission valid and temporally consistent before minutes of solving
@@ -105,7 +100,7 @@ def compare(
             m = load_mission(f)
             check_temporal(m)
         except (MissionError, TemporalInconsistency) as e:
-            _error(str(e))
+            error(str(e))
             bad = True
             continue
         missions.append(m)
@@ -114,7 +109,7 @@ def compare(
     for n in names:
         msg = known_backend_syntax(n)
         if msg:
-            _err.print(f"warning: {msg}; it is reported as unknown_backend", style="yellow", highlight=False,
+            err.print(f"warning: {msg}; it is reported as unknown_backend", style="yellow", highlight=False,
                        markup=False)
 
     total = len(missions) * len(names) * repeats
@@ -122,7 +117,7 @@ def compare(
     t0 = time.perf_counter()
     interrupted = False
     with executor_for(jobs, scheduler, exclusive=True, isolate=isolate) as executor, \
-            TaskBar("compare", total, enabled=True, console=_err) as bar:
+            TaskBar("compare", total, enabled=True, console=err) as bar:
         parallel, where = executor.slots, executor.description
 
         def progress(run, what: str) -> None:
@@ -147,12 +142,12 @@ def compare(
         "scheduler": scheduler,
     }
     if not runs:
-        _error("interrupted before any run finished; no report written")
+        error("interrupted before any run finished; no report written")
         raise typer.Exit(EXIT_INTERRUPTED)
     try:
         files_written, summary = write_report(runs, directory, settings, missions, env)
     except OSError as e:
-        _error(f"{directory}: cannot write the report: {e.strerror or e}")
+        error(f"{directory}: cannot write the report: {e.strerror or e}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
 
     table = Table(title=f"backends over {len(missions)} mission(s), {repeats} repeat(s), time limit {time_limit:g} s",
@@ -163,6 +158,6 @@ def compare(
         style = "green" if b.successes == b.runs else "red"
         table.add_row(escape(b.backend), f"[{style}]{b.success_rate:.0%}[/{style}] ({b.successes}/{b.runs})",
                       f"{b.missions_solved}/{b.missions}", f"{b.sgm_ms:.1f}", f"{b.sgm_normalised:.2f}")
-    _out.print(table)
-    _out.print(f"report: {files_written.markdown}  ({elapsed:.1f} s)", highlight=False, markup=False)
+    out.print(table)
+    out.print(f"report: {files_written.markdown}  ({elapsed:.1f} s)", highlight=False, markup=False)
     raise typer.Exit(EXIT_INTERRUPTED if interrupted else EXIT_OK)

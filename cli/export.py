@@ -11,20 +11,9 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
-from rich.text import Text
 
+from cli.console import EXIT_BAD_INPUT, EXIT_OK, error, out
 from ntgdsl.errors import NtgError
-
-EXIT_OK, EXIT_BAD_INPUT = 0, 2
-
-_out = Console(soft_wrap=True)
-_err = Console(stderr=True, soft_wrap=True)
-
-
-def _error(message: str) -> None:
-    for line in message.splitlines():
-        _err.print(Text.assemble(("error", "bold red"), ": ", line), highlight=False)
 
 
 def export(
@@ -40,21 +29,21 @@ def export(
     from ntgdsl.mcap_ import read_mcap
 
     if file.suffix.lower() != ".mcap":
-        _error(f"{file}: expected an MCAP log .mcap (write one with `ntg solve MISSION.toml`)")
+        error(f"{file}: expected an MCAP log .mcap (write one with `ntg solve MISSION.toml`)")
         raise typer.Exit(EXIT_BAD_INPUT)
     if rate is not None and not (math.isfinite(rate) and rate > 0):
-        _error(f"--rate must be a positive number [Hz], got {rate:g}")
+        error(f"--rate must be a positive number [Hz], got {rate:g}")
         raise typer.Exit(EXIT_BAD_INPUT)
     try:
         kind = format_of(output, fmt)
         table = sample_log(read_mcap(file), rate)
         write_table(table, output, kind)
     except NtgError as e:  # LogFileError, ExportError
-        _error(str(e))
+        error(str(e))
         raise typer.Exit(EXIT_BAD_INPUT) from None
     except OSError as e:
-        _error(f"{output}: cannot write: {e.strerror or e}")
+        error(f"{output}: cannot write: {e.strerror or e}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    _out.print(f"wrote {output}: {len(table)} rows ({len(table.robots)} robots × {table.times} times, {kind})",
+    out.print(f"wrote {output}: {len(table)} rows ({len(table.robots)} robots × {table.times} times, {kind})",
                highlight=False, markup=False)
     raise typer.Exit(EXIT_OK)

@@ -12,20 +12,9 @@ from pathlib import Path
 from typing import Annotated, Any, Optional
 
 import typer
-from rich.console import Console
-from rich.text import Text
 
+from cli.console import EXIT_BAD_INPUT, EXIT_OK, error, out
 from ntgdsl.errors import NtgError
-
-EXIT_OK, EXIT_BAD_INPUT = 0, 2
-
-_out = Console(soft_wrap=True)
-_err = Console(stderr=True, soft_wrap=True)
-
-
-def _error(message: str) -> None:
-    for line in message.splitlines():
-        _err.print(Text.assemble(("error", "bold red"), ": ", line), highlight=False)
 
 
 def layout_for(source: Path | None) -> dict[str, Any]:
@@ -76,19 +65,19 @@ def layout(
 ) -> None:
     """Write the Foxglove/Lichtblick layout for ntg logs (3D map, SQP plots, every robot's speed, log)."""
     if source is not None and mission_file is not None:
-        _error("give the log or mission once: as the argument or with --mission, not both")
+        error("give the log or mission once: as the argument or with --mission, not both")
         raise typer.Exit(EXIT_BAD_INPUT)
     try:
         data = layout_for(source if source is not None else mission_file)
     except NtgError as e:  # LogFileError, MissionError
-        _error(str(e))
+        error(str(e))
         raise typer.Exit(EXIT_BAD_INPUT) from None
     if output is None:
-        _out.print(json.dumps(data, indent=2), soft_wrap=True, highlight=False, markup=False)
+        out.print(json.dumps(data, indent=2), soft_wrap=True, highlight=False, markup=False)
         raise typer.Exit(EXIT_OK)
     try:
         write_layout(data, output)
     except OSError as e:
-        _error(f"{output}: cannot write: {e.strerror or e}")
+        error(f"{output}: cannot write: {e.strerror or e}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    _out.print(f"wrote {output}", highlight=False, markup=False)
+    out.print(f"wrote {output}", highlight=False, markup=False)

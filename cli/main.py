@@ -13,11 +13,11 @@ from typing import Annotated, Optional
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
 from cli.batch import JobsOption, SchedulerOption
+from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error, out, print_json
 from cli.disjunctive import choices_caption, tightened_relations
 from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
 
@@ -28,10 +28,7 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-out = Console(soft_wrap=True)
-err = Console(stderr=True, soft_wrap=True)
 
-EXIT_OK, EXIT_NO_SOLUTION, EXIT_BAD_INPUT = 0, 1, 2
 
 
 @app.callback()
@@ -47,24 +44,6 @@ def _fmt_time(v: float) -> str:
     return "∞" if math.isinf(v) else f"{v:.2f}"
 
 
-def _finite(obj):
-    """JSON has no inf/NaN: non-finite floats become null."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
-
-
-def _report_error(e: NtgError | str) -> None:
-    from rich.text import Text
-
-    for line in str(e).splitlines():
-        err.print(Text.assemble(("error", "bold red"), ": ", line), highlight=False)
-
-
 @app.command()
 def check(files: Annotated[list[Path], typer.Argument(help="Mission TOML files.")]) -> None:
     """Validate missions and check their timing; print each activity's schedule bounds."""
@@ -77,7 +56,7 @@ def check(files: Annotated[list[Path], typer.Argument(help="Mission TOML files."
             mission = load_mission(f)
             net = check_temporal(mission)
         except (MissionError, TemporalInconsistency) as e:
-            _report_error(e)
+            error(e)
             bad = True
             continue
         table = Table(title=f"{f}: {mission.name} — temporally consistent", title_justify="left")
@@ -86,7 +65,7 @@ def check(files: Annotated[list[Path], typer.Argument(help="Mission TOML files."
         try:
             relations = tightened_relations(f, mission, net)
         except TemporalInconsistency as e:
-            _report_error(e)
+            error(e)
             bad = True
             continue
         for b in net.activity_bounds():
@@ -125,7 +104,7 @@ def show_qp(file: Annotated[Path, typer.Argument(help="Mission TOML file.")]) ->
         mission = load_mission(file)
         tr = transcribe(mission, check_temporal(mission))
     except (MissionError, TemporalInconsistency) as e:
-        _report_error(e)
+        error(e)
         raise typer.Exit(EXIT_BAD_INPUT) from None
     sqp = Sqp(tr)
     qp, kinds = sqp.build_qp(initial_guess(tr))
@@ -195,11 +174,6 @@ def solve(
     raise typer.Exit(code)
 
 
-def _print_json(d: dict) -> None:
-    """One JSON Lines object on stdout (non-finite floats as null)."""
-    out.print(json.dumps(_finite(d), allow_nan=False), soft_wrap=True, highlight=False, markup=False)
-
-
 def _log_targets(files: list[Path], log_out: Path | None, rate: float) -> dict[Path, Path]:
     """The log file of each mission file; exits 2 on a bad --out or --rate."""
     if not (math.isfinite(rate) and rate > 0):
@@ -253,9 +227,9 @@ def _print_result(r, as_json: bool) -> None:
     """One file's result (:class:`ntgdsl.solve_file.FileResult`): its errors on stderr, then its JSON line, or its
     plan table, log, layout and (not converged) the violated constraints."""
     d = r.record
-    _report_error(r.error)
+    error(r.error)
     if as_json:
-        _print_json(d)
+        print_json(d)
         return
     if "robots" not in d:  # invalid or error: the message is all there is
         return
@@ -278,7 +252,7 @@ def inspect_log(file: Annotated[Path, typer.Argument(help="An MCAP log written b
     try:
         s = inspect_mcap(file)
     except LogFileError as e:
-        _report_error(e)
+        error(e)
         raise typer.Exit(EXIT_BAD_INPUT) from None
     from datetime import datetime, timezone
 
@@ -363,7 +337,7 @@ def plot(
 
             plotting.plot_log(read_mcap(file), output, times)
     except NtgError as e:  # MissionError, TemporalInconsistency, UnknownBackend, LogFileError, MarkedTimeError: bad input
-        _report_error(e)
+        error(e)
         raise typer.Exit(EXIT_BAD_INPUT) from None
     except OSError as e:
         err.print(f"error: {output}: cannot write: {e.strerror or e}", highlight=False, markup=False)

@@ -7,44 +7,18 @@ file, bad --period / --noise / --rate, a log that cannot be written).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
 from rich.markup import escape
-from rich.text import Text
 
+from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error, out, print_json
 from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-
-_out = Console(soft_wrap=True)
-_err = Console(stderr=True, soft_wrap=True)
 
 REPLAN_FIELDS = ("t", "trigger", "status", "iterations", "solve_time", "cost", "warm")
 """The fields of a ``--json`` replan line (after ``kind``)."""
-
-
-def _error(message: str) -> None:
-    for line in message.splitlines():
-        _err.print(Text.assemble(("error", "bold red"), ": ", line), highlight=False)
-
-
-def _finite(obj: Any) -> Any:
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
-
-
-def _line(d: dict[str, Any]) -> None:
-    _out.print(json.dumps(_finite(d), allow_nan=False), soft_wrap=True, highlight=False, markup=False)
 
 
 def default_log(mission_file: Path) -> Path:
@@ -76,56 +50,56 @@ def simulate(
     for name, value, ok, what in (("--period", period, period > 0, "> 0 [s]"), ("--noise", noise, noise >= 0, ">= 0 [m]"),
                                   ("--rate", rate, rate > 0, "> 0 [Hz]")):
         if not (math.isfinite(value) and ok):
-            _error(f"{name} must be a number {what}, got {value:g}")
+            error(f"{name} must be a number {what}, got {value:g}")
             raise typer.Exit(EXIT_BAD_INPUT)
     if backend is not None and (bad := known_backend_syntax(backend)):
-        _error(f"--backend: {bad}")
+        error(f"--backend: {bad}")
         raise typer.Exit(EXIT_BAD_INPUT)
     log_path = output if output is not None else default_log(mission_file)
     if log_path.suffix.lower() != ".mcap" or log_path.is_dir():
-        _error(f"--output {log_path}: expected a file ending in .mcap")
+        error(f"--output {log_path}: expected a file ending in .mcap")
         raise typer.Exit(EXIT_BAD_INPUT)
     try:
         mission = load_mission(mission_file)
         evs = load_events(events, mission) if events is not None else []
     except MissionError as e:  # EventsError too
-        _error(str(e))
+        error(str(e))
         raise typer.Exit(EXIT_BAD_INPUT) from None
 
     def show(rec) -> None:
         if as_json:
-            _line({"kind": "replan", **{k: rec.to_dict()[k] for k in REPLAN_FIELDS}})
+            print_json({"kind": "replan", **{k: rec.to_dict()[k] for k in REPLAN_FIELDS}})
             return
         style = "green" if rec.accepted else "red"
         cost = "n/a" if rec.cost is None else f"{rec.cost:.6g}"
-        _out.print(f"t = {rec.t:7.2f} s  {escape(rec.trigger):12s} [{style}]{rec.status:15s}[/{style}] "
+        out.print(f"t = {rec.t:7.2f} s  {escape(rec.trigger):12s} [{style}]{rec.status:15s}[/{style}] "
                    f"{rec.iterations:3d} it  {rec.solve_time * 1e3:7.1f} ms  cost {cost}  "
                    f"{'warm' if rec.warm else 'cold'}", highlight=False)
 
     try:
         sim = run(mission, evs, period=period, noise=noise, seed=seed, rate=rate, backend=backend, on_replan=show)
     except TemporalInconsistency as e:
-        _error(str(e))
+        error(str(e))
         raise typer.Exit(EXIT_BAD_INPUT) from None
     except NtgError as e:  # an unknown backend, a backend that failed beyond a status
-        _error(str(e))
+        error(str(e))
         raise typer.Exit(EXIT_BAD_INPUT) from None
     try:
         attach = (events.name, events.read_bytes()) if events is not None else None
         write_simulation(sim, log_path, attach)
     except OSError as e:
-        _error(f"{e.filename or log_path}: cannot write: {e.strerror or e}")
+        error(f"{e.filename or log_path}: cannot write: {e.strerror or e}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
     summary = {"kind": "summary", "mission": mission.name, "status": sim.status, "replans": len(sim.replans) - 1,
                "min_separation": sim.min_separation, "violations": sim.violations, "log": str(log_path)}
     if as_json:
-        _line(summary)
+        print_json(summary)
     else:
         style = "green" if sim.status == "completed" else "red"
         sep = "n/a (one robot)" if not math.isfinite(sim.min_separation) else f"{sim.min_separation:.3f} m"
-        _out.print(f"{escape(str(mission_file))}: simulation [{style}]{sim.status}[/{style}], {len(sim.replans) - 1} "
+        out.print(f"{escape(str(mission_file))}: simulation [{style}]{sim.status}[/{style}], {len(sim.replans) - 1} "
                    f"re-solves, least distance between robots {sep}", highlight=False)
         for v in sim.violations:
-            _err.print(f"  {v}", style="red", highlight=False, markup=False)
-        _out.print(f"log: {log_path}", highlight=False, markup=False)
-    raise typer.Exit(EXIT_OK if sim.status == "completed" else EXIT_FAILED)
+            err.print(f"  {v}", style="red", highlight=False, markup=False)
+        out.print(f"log: {log_path}", highlight=False, markup=False)
+    raise typer.Exit(EXIT_OK if sim.status == "completed" else EXIT_NO_SOLUTION)

@@ -19,15 +19,9 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
 
-from cli.batch import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, JobsOption, SchedulerOption, TaskBar, error, \
-    executor_for
-
-EXIT_INTERRUPTED = 130
-
-_out = Console(soft_wrap=True)
-_err = Console(stderr=True, soft_wrap=True)
+from cli.batch import JobsOption, SchedulerOption, TaskBar, executor_for
+from cli.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_NO_SOLUTION, EXIT_OK, err, error, out
 
 
 def _command(file: Path, variants: int | None, seed: int | None, shift: float, rotate: bool, backend: str | None,
@@ -82,23 +76,23 @@ def sweep(
     from ntgdsl.temporal import check_temporal
 
     if not (math.isfinite(shift) and shift >= 0):
-        error(f"--shift must be a number of metres >= 0, got {shift:g}", _err)
+        error(f"--shift must be a number of metres >= 0, got {shift:g}")
         raise typer.Exit(EXIT_BAD_INPUT)
     if shift == 0 and not rotate:
-        error("nothing varies: give --shift M (metres) and/or --rotate", _err)
+        error("nothing varies: give --shift M (metres) and/or --rotate")
         raise typer.Exit(EXIT_BAD_INPUT)
     if backend is not None and (bad := known_backend_syntax(backend)):
-        error(f"--backend: {bad}", _err)
+        error(f"--backend: {bad}")
         raise typer.Exit(EXIT_BAD_INPUT)
     directory = output if output is not None else Path("logs") / f"sweep-{datetime.now():%Y%m%d-%H%M%S}"
     if directory.exists() and not directory.is_dir():
-        error(f"--output {directory} is a file; give a directory", _err)
+        error(f"--output {directory} is a file; give a directory")
         raise typer.Exit(EXIT_BAD_INPUT)
     try:
         base = load_mission(file)
         check_temporal(base)
     except (MissionError, TemporalInconsistency) as e:
-        error(str(e), _err)
+        error(str(e))
         raise typer.Exit(EXIT_BAD_INPUT) from None
 
     seed_list = [only] if only is not None else seeds(seed, variants)
@@ -106,7 +100,7 @@ def sweep(
     t0 = time.perf_counter()
     runs, interrupted = [], False
     with executor_for(jobs, scheduler) as executor, \
-            TaskBar("sweep", len(seed_list), enabled=_err.is_terminal, console=_err) as bar:
+            TaskBar("sweep", len(seed_list), enabled=err.is_terminal, console=err) as bar:
         parallel, where = executor.slots, executor.description
 
         def done(run) -> None:
@@ -129,12 +123,12 @@ def sweep(
         "executor": where, "elapsed": elapsed, "interrupted": interrupted,
     }
     if not runs:
-        error("interrupted before any copy was solved; no report written", _err)
+        error("interrupted before any copy was solved; no report written")
         raise typer.Exit(EXIT_INTERRUPTED)
     try:
         written = write_sweep_report(runs, directory, settings, env)
     except OSError as e:
-        error(f"{directory}: cannot write the report: {e.strerror or e}", _err)
+        error(f"{directory}: cannot write the report: {e.strerror or e}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
     ok = [r for r in runs if r.success]
     its = [r.iterations for r in ok]
@@ -142,10 +136,10 @@ def sweep(
     if its:
         summary += (f"; SQP iterations {min(its)}–{max(its)} (median {statistics.median(its):g}); "
                     f"solve time median {statistics.median(r.solve_time for r in ok) * 1e3:.0f} ms")
-    _out.print(summary, highlight=False, markup=False)
+    out.print(summary, highlight=False, markup=False)
     for r in runs:
         if not r.success:
-            _out.print(f"  failed: seed {r.seed}: {r.status} (re-run: {rerun} --only {r.seed})", highlight=False,
+            out.print(f"  failed: seed {r.seed}: {r.status} (re-run: {rerun} --only {r.seed})", highlight=False,
                        markup=False)
-    _out.print(f"report: {written.markdown}  ({elapsed:.1f} s)", highlight=False, markup=False)
+    out.print(f"report: {written.markdown}  ({elapsed:.1f} s)", highlight=False, markup=False)
     raise typer.Exit(EXIT_INTERRUPTED if interrupted else EXIT_OK if len(ok) == len(runs) else EXIT_NO_SOLUTION)

@@ -199,7 +199,10 @@ def test_a_held_up_robot_stands_still(simulated):
     st = lg.states()["uav3"]
     held = (st["t"] >= 8.0) & (st["t"] <= 10.0)
     assert held.sum() >= 20
-    assert np.ptp(st["x"][held]) == 0.0 and np.ptp(st["y"][held]) == 0.0
+    assert np.all(st["x"][held & (st["t"] < 10.0)] == st["x"][held][0])  # the simulator holds it: exactly
+    assert np.all(st["y"][held & (st["t"] < 10.0)] == st["y"][held][0])
+    # at 10 s it goes on along the re-solved plan, whose start is the held position to a QP's rounding
+    assert np.ptp(st["x"][held]) <= 1e-9 and np.ptp(st["y"][held]) <= 1e-9
     assert np.all(st["speed"][(st["t"] > 8.0) & (st["t"] < 10.0)] == 0.0)
     assert st["speed"][st["t"] > 10.5].max() > 1.0
 

@@ -1,0 +1,47 @@
+"""The one place the CLI talks to the user: its two consoles, error lines, JSON lines and exit codes.
+
+Every command module prints through these, so an error looks the same whichever command raised it and
+``--json`` output is valid JSON everywhere (non-finite floats become ``null``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from rich.console import Console
+from rich.text import Text
+
+EXIT_OK, EXIT_NO_SOLUTION, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+"""0 ok, 1 no solution found, 2 bad input or usage, 130 stopped by Ctrl+C."""
+
+out = Console(soft_wrap=True)
+"""Standard output: results, tables, ``--json`` lines."""
+err = Console(stderr=True, soft_wrap=True)
+"""Standard error: errors, warnings, progress bars, log records."""
+
+
+def error(message: object, console: Console | None = None) -> None:
+    """Print ``error: <line>`` for every line of ``message`` (markup not interpreted).
+
+    On standard error, or on ``console`` (a progress bar's, so the bar is redrawn below the line).
+    """
+    for line in str(message).splitlines():
+        (console or err).print(Text.assemble(("error", "bold red"), ": ", line), highlight=False)
+
+
+def finite(obj: Any) -> Any:
+    """``obj`` with every non-finite float replaced by ``None`` (JSON has no inf or NaN), recursively."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    return obj
+
+
+def print_json(d: dict[str, Any]) -> None:
+    """Print ``d`` as one line of strict JSON on standard output."""
+    out.print(json.dumps(finite(d), allow_nan=False), soft_wrap=True, highlight=False, markup=False)
