@@ -161,7 +161,9 @@ def test_history_times_stay_fixed(paper, popped):
                 assert s1 == s0
             if e0 <= at:
                 assert e1 == e0
-    assert max_gap(popped, paper, np.linspace(0.0, at, 500)) < 1e-12
+    assert max_gap(popped, paper, np.linspace(0.0, at, 500, endpoint=False)) < 1e-12
+    # at `at` the re-solve takes over from the old plan's state, which its QP holds to rounding
+    assert max_gap(popped, paper, np.array([at])) < 1e-9
 
 
 def test_a_cut_action_keeps_its_remaining_min_duration(paper):
