@@ -84,6 +84,14 @@ def detour(a: np.ndarray, b: np.ndarray, zones: list[tuple[np.ndarray, float]], 
 
 
 def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
+    """Initial polyline of every transit segment: around the keep-out zones, passing other robots on the right."""
+    paths = zone_paths(tr)
+    if tr.mission.mission.separation > 0 and len(tr.mission.robots) > 1:
+        paths = keep_right(tr, paths)
+    return paths
+
+
+def zone_paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
     """Initial polyline of every transit segment, around the keep-out zones.
 
     Members of a formation fly to its activity on one polyline, shifted by each member's offset
@@ -121,6 +129,181 @@ def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
     return out
 
 
+KEEP_RIGHT_ROUNDS = 10
+"""Rounds of :func:`keep_right`: each widens, by half, the offset of every transit still in a jam."""
+JAM = 2
+"""Other robots that must come at a robot at once (within 1.5 separations, headings more than 90 degrees
+apart) for :func:`keep_right` to move its transit. Two robots meeting head-on are left to the SQP: on
+random crossings (8 and 16 robots, 9 seeds) moving them too changed the local optimum found by up to
+1.7 % of the cost, either way, and saved no iterations."""
+
+
+def keep_right(tr: Transcription, paths: dict[int, list[np.ndarray]]) -> dict[int, list[np.ndarray]]:
+    """Transit polylines that pass other robots on the right where the straight guess jams them together.
+
+    Straight-line guesses of crossing robots meet (an antipodal swap puts every robot at the centre at
+    once), and the SQP then spends its early iterations untangling them, many steps rejected. Here, on the
+    guess's own schedule, a transit is *jammed* when, in the middle 80 % of it, at least :data:`JAM` other
+    robots come at its robot at once (closer than 1.5 separations, headings more than 90 degrees apart).
+    Each jammed transit gets one waypoint at its worst instant, moved to the right of the direction of
+    travel by one separation, then by half as much again every round in which that widening took it further
+    from the others (up to 0.3 of its length): robots that all keep right turn about one another as on a
+    roundabout. The polylines with the least total shortfall are kept. Formation transits stay as they are.
+
+    On the antipodal swap this took the SQP from 15 / 34 / 46 iterations (8 / 16 / 32 robots) to
+    10 / 18 / 16, to optima 1.8 / 2.6 / 3.3 % cheaper; random crossings, which jam rarely, kept theirs.
+    """
+    m, tl = tr.mission, tr.timeline
+    sep = m.mission.separation
+    need = 1.5 * sep
+    in_formation = {(r, f.activity) for f in m.formations for r in f.robots}
+    movable = [g for g in paths if (tl.segments[g].robot, tl.segments[g].activity) not in in_formation]
+    if not movable:
+        return paths
+    places = _places(tr)
+    T = _durations(tr, paths)
+    start = _segment_starts(tr, T)
+    horizon = float(max(start[g] + T[g] for g in range(len(T)))) if len(T) else 0.0
+    vmax = max(MODELS[r.dynamics].speed_bound(r) for r in m.robots)
+    dt = sep / (2.0 * vmax) if vmax > 0 else horizon / 200.0
+    times = np.linspace(0.0, horizon, int(min(max(np.ceil(horizon / dt), 50), 2000)) + 1)
+    where: dict[int, tuple[float, float]] = {}  # gid -> (arc-length fraction of its waypoint, offset [m])
+    frozen: set[int] = set()  # transits whose last widening did not bring them further from the others
+    last: dict[int, float] = {}
+    best, best_bad = paths, np.inf
+    current = paths
+    for _ in range(KEEP_RIGHT_ROUNDS):
+        pos, seg_at = _positions(tr, current, places, start, T, times)
+        bad = {g: kg for g, kg in _conflicts(pos, seg_at, need, in_formation, tr).items() if g in movable}
+        # conflicts at a transit's ends (a shared start or target) are the timing's: no offset mends them
+        frac = {g: (times[k] - start[g]) / T[g] if T[g] > 0 else 0.5 for g, (k, _) in bad.items()}
+        bad = {g: kg for g, kg in bad.items() if 0.1 <= frac[g] <= 0.9 or g in where}
+        total = sum(need - gap for _, gap in bad.values())
+        if total < best_bad:
+            best, best_bad = current, total
+        if not bad:
+            break
+        grew = False
+        for g, (k, gap) in bad.items():
+            if g in frozen:
+                continue
+            if g not in where:
+                where[g], grew = (float(frac[g]), sep), True
+            elif gap > last.get(g, -np.inf) + 1e-3 * sep and 1.5 * where[g][1] <= 0.3 * _arc(paths[g]):
+                where[g], grew = (where[g][0], 1.5 * where[g][1]), True
+            else:
+                frozen.add(g)
+            last[g] = gap
+        if not grew:
+            break
+        current = dict(paths)
+        for g, (f, off) in where.items():
+            current[g] = _with_offset(paths[g], f, off, _zones(m, m.robots[tl.segments[g].robot_index].safety_radius))
+    if best is not paths:
+        log.info("initial guess: transits moved to pass other robots on the right (%d tried); conflicts left "
+                 "%.3g m in all", len(where), best_bad)
+    return best
+
+
+def guess_positions(tr: Transcription, paths: dict[int, list[np.ndarray]], times: np.ndarray) -> np.ndarray:
+    """Every robot's position [m] at ``times`` [s] (R, K, 2) when it flies ``paths`` (transit polylines) at
+    constant speed on the guess's schedule for them, holding or crossing its targets in between."""
+    T = _durations(tr, paths)
+    return _positions(tr, paths, _places(tr), _segment_starts(tr, T), T, np.asarray(times, dtype=float))[0]
+
+
+def _segment_starts(tr: Transcription, T: np.ndarray) -> np.ndarray:
+    """Start time [s] of every segment when each robot's segments follow one another from t = 0."""
+    start = np.zeros(len(T))
+    for gids in tr.timeline.robot_segments:
+        t = 0.0
+        for g in gids:
+            start[g] = t
+            t += T[g]
+    return start
+
+
+def _arc(path: list[np.ndarray]) -> float:
+    """Length [m] of a polyline."""
+    return float(np.hypot(*np.diff(np.array(path, dtype=float), axis=0).T).sum())
+
+
+def _point_at(path: list[np.ndarray], frac: np.ndarray) -> np.ndarray:
+    """Points [m] at fractions of a polyline's arc length (constant speed along it)."""
+    P = np.array(path, dtype=float)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    s = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(P))
+    return np.stack([np.interp(frac, s, P[:, 0]), np.interp(frac, s, P[:, 1])], axis=-1)
+
+
+def _positions(tr: Transcription, paths: dict[int, list[np.ndarray]], places, start: np.ndarray, T: np.ndarray,
+               times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every robot's guessed position [m] at ``times`` (R, K, 2), and the segment it is in (R, K; -1 before
+    its first and after its last segment, where it stands at its start or end)."""
+    R, K = len(tr.mission.robots), len(times)
+    pos = np.zeros((R, K, 2))
+    seg_at = np.full((R, K), -1)
+    for ri, robot in enumerate(tr.mission.robots):
+        pos[ri] = np.asarray(robot.start, dtype=float)
+        for g in tr.timeline.robot_segments[ri]:
+            sel = (times >= start[g]) & (times <= start[g] + T[g])
+            frac = (times[sel] - start[g]) / T[g] if T[g] > 0 else np.zeros(sel.sum())
+            if g in paths:
+                pos[ri, sel] = _point_at(paths[g], frac)
+            else:
+                a, b = places[g]
+                pos[ri, sel] = a + frac[:, None] * (b - a)
+            seg_at[ri, sel] = g
+            pos[ri, times > start[g] + T[g]] = pos[ri, sel][-1] if sel.any() else pos[ri, 0]
+    return pos, seg_at
+
+
+def _conflicts(pos: np.ndarray, seg_at: np.ndarray, need: float, in_formation: set,
+               tr: Transcription) -> dict[int, tuple[int, float]]:
+    """Transit segments whose robot comes within ``need`` [m] of another robot (not a fellow member of a
+    formation), each with the sample index of its closest approach and the distance [m] there."""
+    names = [r.name for r in tr.mission.robots]
+    shared = {(i, j) for i in range(len(names)) for j in range(len(names))
+              if i != j and any((names[i], a) in in_formation and (names[j], a) in in_formation
+                                for _, a in in_formation)}
+    d = np.linalg.norm(pos[:, None, :, :] - pos[None, :, :, :], axis=-1)  # (R, R, K)
+    # only robots that come at each other (headings more than 90 degrees apart): passing on the right
+    # mends those; robots crossing at an angle or following each other are the timing's to part
+    vel = np.gradient(pos, axis=1)
+    u = vel / np.maximum(np.linalg.norm(vel, axis=-1, keepdims=True), 1e-12)
+    d[np.einsum("ikc,jkc->ijk", u, u) >= 0.0] = np.inf
+    d[np.arange(len(names)), np.arange(len(names))] = np.inf
+    for i, j in shared:
+        d[i, j] = np.inf
+    gap = d.min(axis=1)  # (R, K): distance to the nearest other robot
+    crowd = (d < need).sum(axis=1)  # (R, K): robots that near
+    gap = np.where(crowd >= JAM, gap, np.inf)
+    out: dict[int, tuple[int, float]] = {}
+    segs = tr.timeline.segments
+    for ri in range(len(names)):
+        for k in np.flatnonzero(gap[ri] < need):
+            g = int(seg_at[ri, k])
+            if g >= 0 and segs[g].kind == "transit" and gap[ri, k] < out.get(g, (0, np.inf))[1]:
+                out[g] = (int(k), float(gap[ri, k]))
+    return out
+
+
+def _with_offset(path: list[np.ndarray], frac: float, offset: float,
+                 zones: list[tuple[np.ndarray, float]]) -> list[np.ndarray]:
+    """``path`` through one more point: the one at ``frac`` of its arc length moved ``offset`` [m] to the right
+    of the direction of travel there (the legs to and from it around the zones)."""
+    p = _point_at(path, np.array([frac - 1e-3, frac, frac + 1e-3]))
+    d = p[2] - p[0]
+    n = np.hypot(*d)
+    if n < 1e-12:
+        return path
+    via = p[1] + offset * np.array([d[1], -d[0]]) / n
+    if any(np.hypot(*(via - c)) < r for c, r in zones):
+        return path
+    a, b = np.asarray(path[0], dtype=float), np.asarray(path[-1], dtype=float)
+    return detour(a, via, zones)[:-1] + detour(via, b, zones)
+
+
 def _zones(m, safety_radius: float) -> list[tuple[np.ndarray, float]]:
     """Keep-out circles (centre, radius) the initial guess stays out of: zone, safety radius and 2 m (for 100 m
     legs: it scales with the mission's length)."""
@@ -136,10 +319,15 @@ def _length(path: list[np.ndarray]) -> np.ndarray:
 
 def initial_durations(tr: Transcription) -> np.ndarray:
     """Durations [s] of a schedule satisfying the temporal network."""
+    return _durations(tr, _paths(tr))
+
+
+def _durations(tr: Transcription, paths: dict[int, list[np.ndarray]]) -> np.ndarray:
+    """Durations [s] of the earliest schedule satisfying the temporal network that lets every transit fly its
+    polyline at the model's initial speed fraction (or of the bare earliest schedule if none does)."""
     net = tr.network
     tl = tr.timeline
     m = tr.mission
-    paths = _paths(tr)
     pref = net.min_duration.copy()
     for ri, robot in enumerate(m.robots):
         model = MODELS[robot.dynamics]

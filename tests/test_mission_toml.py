@@ -106,7 +106,8 @@ def test_any_text_and_number_round_trip(text: str, w: float, far: float):
     """Any string (quotes, backslashes, control characters, DEL, any script) and any finite double survive."""
     m = python_mission(description=text)
     m = m.model_copy(update={"cost": CostWeights(time=w, effort=0.05),
-                             "zones": [Zone(name=text or "z", center=(-far, far / 3.0), radius=6.0)]})
+                             "zones": [Zone(name=text if text.strip() else "z",  # a blank name is refused
+                                            center=(-far, far / 3.0), radius=6.0)]})
     back = loads_mission(m.to_toml())
     assert back == m
     assert back.cost.time == w and back.zones[0].center == (-far, far / 3.0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -137,3 +138,59 @@ def test_stall_test_never_stops_at_an_infeasible_iterate() -> None:
         assert verify(sol).ok
         if "cost fell by less than" in sol.result.message:
             assert sol.result.violation <= mission.solver_scales.feasibility_tolerance
+
+
+# --------------------------------------------------------------------------- keeping right in the guess
+
+
+def _crowd(tr, paths) -> tuple[int, float]:
+    """Most robots within one separation of a robot at one instant of the guess, and the least distance [m]."""
+    from ntgdsl.initial_guess import guess_positions
+
+    times = np.linspace(0.0, 60.0, 1201)
+    pos = guess_positions(tr, paths, times)
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    d[np.arange(len(pos)), np.arange(len(pos))] = np.inf
+    return int((d < tr.mission.mission.separation).sum(axis=1).max()), float(d.min())
+
+
+def _transcribed(mission):
+    from ntgdsl.temporal import check_temporal
+    from ntgdsl.transcription import transcribe
+
+    return transcribe(mission, check_temporal(mission), None)
+
+
+def test_keeping_right_unjams_a_swap() -> None:
+    """16 robots whose straight guesses all meet at the centre: after keep_right at most half as many robots
+    crowd within a separation of one robot, and the closest two are further apart."""
+    from ntgdsl.initial_guess import keep_right, zone_paths
+
+    tr = _transcribed(scenarios.swap(16))
+    straight = zone_paths(tr)
+    (c0, d0), (c1, d1) = _crowd(tr, straight), _crowd(tr, keep_right(tr, straight))
+    assert c0 >= 8 and c1 <= c0 // 2, (c0, c1)
+    assert d1 > 2 * d0, (d0, d1)
+
+
+@pytest.mark.parametrize("mission", ["lian_murray_2003", "shared_tower", "formation"])
+def test_keeping_right_leaves_unjammed_and_formation_transits_alone(mission: str) -> None:
+    """No jam in the shipped missions' guesses: their polylines come back as they were (the paper mission's
+    6-iteration solve starts where it did); formation members are never moved apart."""
+    from ntgdsl.initial_guess import keep_right, zone_paths
+
+    tr = _transcribed(ntgdsl.load_mission(Path(__file__).parents[1] / "missions" / f"{mission}.toml"))
+    straight = zone_paths(tr)
+    kept = keep_right(tr, straight)
+    assert kept.keys() == straight.keys()
+    for g in straight:
+        assert np.array_equal(np.array(kept[g]), np.array(straight[g])), tr.timeline.segments[g].name
+
+
+def test_sixteen_robot_swap_converges_in_few_iterations() -> None:
+    """The 16-robot swap (34 SQP iterations from straight-line guesses): at most 25, verified at every instant."""
+    sol = ntgdsl.solve(scenarios.swap(16))
+    assert sol.converged, sol.result.message
+    assert sol.iterations <= 25, sol.iterations
+    report = verify(sol)
+    assert report.ok and report.max_violation == 0.0, str(report)
