@@ -15,6 +15,7 @@ from ntgdsl.palette import TARGET_COLOR, ZONE_COLOR, robot_colors
 
 if TYPE_CHECKING:
     from ntgdsl.solution import Solution
+    from ntgdsl.sqp import Iteration
 
 MAP_FRAME = "map"
 """The fixed frame of every static scene entity and the parent of every robot frame."""
@@ -64,16 +65,39 @@ class Channel:
     sequence: int = 0
 
 
+def solve_channels(mission: Any) -> list[Channel]:
+    """The channels of a solve's log, in order: ``/plan``, ``/tf``, ``/scene``, ``/scene/robots``,
+    ``/solver/iterations``, ``/log``, then ``/robots/<robot>/state`` for each robot."""
+    channels = [Channel("/plan", "ntg.Plan"), Channel("/tf", "foxglove.FrameTransforms"),
+                Channel("/scene", "foxglove.SceneUpdate"), Channel("/scene/robots", "foxglove.SceneUpdate"),
+                Channel("/solver/iterations", "ntg.SqpIteration"), Channel("/log", "foxglove.Log")]
+    return channels + [Channel(f"/robots/{r.name}/state", "ntg.RobotState") for r in mission.robots]
+
+
+def iteration_message(i: int, it: Iteration) -> tuple[int, dict[str, Any]]:
+    """The ``/solver/iterations`` message of SQP iteration ``i`` (0, 1, …): (log time [ns], message), logged at
+    EPOCH + i µs (:data:`~ntgdsl.mcap_.log_time.ITERATION_STEP_NS`)."""
+    ns = EPOCH_NS + i * ITERATION_STEP_NS
+    return ns, {"timestamp": timestamp(ns), "index": i, **dataclasses.asdict(it)}
+
+
+def scene_message(mission: Any, plan: Any, colors: dict[str, str], ns: int, since: float = 0.0) -> dict[str, Any]:
+    """A full ``/scene`` message at log time ``ns`` [ns]: delete everything, then targets, zones, the plan's paths
+    from ``since`` [s], bases (after a seek, or on a live view, the scene of that time alone)."""
+    ents = scene_entities(mission, plan, colors, ns)
+    if since > 0:
+        paths = {e["id"]: e for e in path_entities(plan, colors, ns, since)}
+        ents = [paths.get(e["id"], e) for e in ents]
+    return {"deletions": [{"timestamp": timestamp(ns), "type": 1, "id": ""}], "entities": ents}
+
+
 def log_messages(solution: Solution, rate: float) -> tuple[list[Channel], list[tuple[int, int, dict[str, Any]]]]:
     """Channels and (log_time, channel index, message) of a log, unsorted."""
     mission = solution.mission
     plan = solution.to_dict()
     robots = [r.name for r in mission.robots]
     colors = robot_colors(robots)  # the plot's colours (ROBOT_COLORS up to eight robots)
-    channels = [Channel("/plan", "ntg.Plan"), Channel("/tf", "foxglove.FrameTransforms"),
-                Channel("/scene", "foxglove.SceneUpdate"), Channel("/scene/robots", "foxglove.SceneUpdate"),
-                Channel("/solver/iterations", "ntg.SqpIteration"), Channel("/log", "foxglove.Log")]
-    channels += [Channel(f"/robots/{r}/state", "ntg.RobotState") for r in robots]
+    channels = solve_channels(mission)
     ch = {c.topic: i for i, c in enumerate(channels)}
     msgs: list[tuple[int, int, dict[str, Any]]] = []
     t0 = EPOCH_NS
@@ -83,8 +107,8 @@ def log_messages(solution: Solution, rate: float) -> tuple[list[Channel], list[t
 
     # solver history
     for i, it in enumerate(solution.result.history):
-        ns = t0 + i * ITERATION_STEP_NS
-        msgs.append((ns, ch["/solver/iterations"], {"timestamp": timestamp(ns), "index": i, **dataclasses.asdict(it)}))
+        ns, msg = iteration_message(i, it)
+        msgs.append((ns, ch["/solver/iterations"], msg))
 
     msgs.append((t0, ch["/scene"], {"deletions": [], "entities": scene_entities(mission, solution, colors, t0)}))
 

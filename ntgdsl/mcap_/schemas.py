@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 from ntgdsl.foxglove_schemas import foxglove_schema
@@ -193,3 +194,8 @@ def schemas() -> dict[str, dict[str, Any]]:
     for name in ("foxglove.FrameTransforms", "foxglove.SceneUpdate", "foxglove.Log"):
         out[name] = foxglove_schema(name)
     return out
+
+
+def schema_data(name: str) -> bytes:
+    """The schema ``name`` as stored in a log and advertised on the live view: its JSON text."""
+    return json.dumps(schemas()[name]).encode()

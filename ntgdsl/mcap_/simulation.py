@@ -24,7 +24,6 @@ Metadata: ``mission``, ``solver`` (of the first solve), ``result`` (the verdict)
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import os
@@ -33,8 +32,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ntgdsl.mcap_.log_time import EPOCH_NS, ITERATION_STEP_NS, mission_time_ns, timestamp
-from ntgdsl.mcap_.messages import Channel, path_entities, scene_entities, tick_messages
+from ntgdsl.mcap_.log_time import mission_time_ns, timestamp
+from ntgdsl.mcap_.messages import Channel, iteration_message, scene_message, tick_messages
 from ntgdsl.mcap_.writer import mission_attachment, solver_metadata, write_channels
 from ntgdsl.palette import robot_colors
 
@@ -42,13 +41,13 @@ if TYPE_CHECKING:
     from ntgdsl.simulate import Simulation
 
 
-def _scene(mission: Any, plan: Any, colors: dict[str, str], ns: int, since: float) -> dict[str, Any]:
-    """A full ``/scene`` message: delete everything, then targets, zones, the plan's paths from ``since``, bases."""
-    ents = scene_entities(mission, plan, colors, ns)
-    if since > 0:
-        paths = {e["id"]: e for e in path_entities(plan, colors, ns, since)}
-        ents = [paths.get(e["id"], e) for e in ents]
-    return {"deletions": [{"timestamp": timestamp(ns), "type": 1, "id": ""}], "entities": ents}
+def simulation_channels(mission: Any) -> list[Channel]:
+    """The channels of a simulation's log, in order: ``/plan``, ``/replan``, ``/tf``, ``/scene``, ``/scene/robots``,
+    ``/solver/iterations``, ``/log``, then ``/robots/<robot>/state`` for each robot."""
+    channels = [Channel("/plan", "ntg.Plan"), Channel("/replan", "ntg.Replan"), Channel("/tf", "foxglove.FrameTransforms"),
+                Channel("/scene", "foxglove.SceneUpdate"), Channel("/scene/robots", "foxglove.SceneUpdate"),
+                Channel("/solver/iterations", "ntg.SqpIteration"), Channel("/log", "foxglove.Log")]
+    return channels + [Channel(f"/robots/{r.name}/state", "ntg.RobotState") for r in mission.robots]
 
 
 def simulation_messages(sim: Simulation) -> tuple[list[Channel], list[tuple[int, int, dict[str, Any]]]]:
@@ -56,10 +55,7 @@ def simulation_messages(sim: Simulation) -> tuple[list[Channel], list[tuple[int,
     mission = sim.mission
     robots = [r.name for r in mission.robots]
     colors = robot_colors(robots)
-    channels = [Channel("/plan", "ntg.Plan"), Channel("/replan", "ntg.Replan"), Channel("/tf", "foxglove.FrameTransforms"),
-                Channel("/scene", "foxglove.SceneUpdate"), Channel("/scene/robots", "foxglove.SceneUpdate"),
-                Channel("/solver/iterations", "ntg.SqpIteration"), Channel("/log", "foxglove.Log")]
-    channels += [Channel(f"/robots/{r}/state", "ntg.RobotState") for r in robots]
+    channels = simulation_channels(mission)
     ch = {c.topic: i for i, c in enumerate(channels)}
     msgs: list[tuple[int, int, dict[str, Any]]] = []
     # sim.plans holds the first plan, then one plan per accepted re-solve, in order
@@ -74,8 +70,8 @@ def simulation_messages(sim: Simulation) -> tuple[list[Channel], list[tuple[int,
         msgs.append((ns, ch["/plan"], {**last_plan.to_dict(), "timestamp": timestamp(ns)}))
     worlds = list(sim.worlds)
     for i, it in enumerate(sim.plans[0][1].result.history):
-        ns = EPOCH_NS + i * ITERATION_STEP_NS
-        msgs.append((ns, ch["/solver/iterations"], {"timestamp": timestamp(ns), "index": i, **dataclasses.asdict(it)}))
+        ns, msg = iteration_message(i, it)
+        msgs.append((ns, ch["/solver/iterations"], msg))
     # the scene at t = 0, at each change of the world and each accepted re-solve, with the world and plan of then
     times = sorted({0.0} | {t for t, _ in worlds} | {t for t, _ in sim.plans})
     plan_at = sorted(sim.plans, key=lambda p: p[0])
@@ -83,7 +79,7 @@ def simulation_messages(sim: Simulation) -> tuple[list[Channel], list[tuple[int,
         world = [w for tw, w in worlds if tw <= t][-1]
         plan = [p for tp, p in plan_at if tp <= t][-1]
         ns = mission_time_ns(t)
-        msgs.append((ns, ch["/scene"], _scene(world, plan, colors, ns, t)))
+        msgs.append((ns, ch["/scene"], scene_message(world, plan, colors, ns, t)))
     # executed motion
     longest = max(sim.states.values(), key=lambda s: len(s["t"]), default=None)
     if longest is not None and len(longest["t"]):

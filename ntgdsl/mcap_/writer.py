@@ -16,7 +16,7 @@ import numpy as np
 from ntgdsl.atomic_file import atomic_file
 from ntgdsl.mcap_.log_time import EPOCH_NS
 from ntgdsl.mcap_.messages import Channel, log_messages
-from ntgdsl.mcap_.schemas import schemas
+from ntgdsl.mcap_.schemas import schema_data
 
 if TYPE_CHECKING:
     from ntgdsl.mission import Mission
@@ -50,7 +50,9 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
-def _encode(obj: dict[str, Any]) -> bytes:
+def encode(obj: dict[str, Any]) -> bytes:
+    """A message as it is logged (in the MCAP file and on the live view): compact JSON, non-finite floats
+    left out (:func:`_jsonable`)."""
     return json.dumps(_jsonable(obj), separators=(",", ":"), allow_nan=False).encode()
 
 
@@ -143,7 +145,6 @@ def write_channels(path: str | os.PathLike[str], channels: list[Channel], msgs: 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     msgs = sorted(msgs, key=lambda m: m[0])
-    all_schemas = schemas()
     versions = _versions()
     with atomic_file(path) as f:
         w = Writer(f, compression=CompressionType.ZSTD)
@@ -151,11 +152,11 @@ def write_channels(path: str | os.PathLike[str], channels: list[Channel], msgs: 
         schema_ids = {}
         for c in channels:
             if c.schema not in schema_ids:
-                schema_ids[c.schema] = w.register_schema(c.schema, "jsonschema", json.dumps(all_schemas[c.schema]).encode())
+                schema_ids[c.schema] = w.register_schema(c.schema, "jsonschema", schema_data(c.schema))
             c.id = w.register_channel(c.topic, "json", schema_ids[c.schema])
         for ns, ci, msg in msgs:
             c = channels[ci]
-            w.add_message(c.id, log_time=ns, data=_encode(msg), publish_time=ns, sequence=c.sequence)
+            w.add_message(c.id, log_time=ns, data=encode(msg), publish_time=ns, sequence=c.sequence)
             c.sequence += 1
         for name, rec in metadata.items():
             w.add_metadata(name, rec)
