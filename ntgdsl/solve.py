@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from typing import TYPE_CHECKING, Callable
@@ -12,7 +13,7 @@ from ntgdsl.backends import make_backend
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.mission import Mission
 from ntgdsl.solution import Solution
-from ntgdsl.sqp import Iteration, Sqp
+from ntgdsl.sqp import Iteration, Sqp, SqpResult, Status
 from ntgdsl.temporal import TemporalNetwork, check_temporal
 from ntgdsl.transcription import transcribe
 
@@ -25,7 +26,8 @@ log = logging.getLogger(__name__)
 def solve(mission: Mission, backend: str | None = None,
           on_iteration: Callable[[Iteration], None] | None = None, user: UserTerms | None = None, *,
           v0: np.ndarray | None = None, network: TemporalNetwork | None = None, elapsed: np.ndarray | None = None,
-          reference_durations: np.ndarray | None = None) -> Solution:
+          reference_durations: np.ndarray | None = None,
+          on_iterate: Callable[[Iteration, Solution], None] | None = None) -> Solution:
     """Plan a validated mission.
 
     A mission with disjunctive relations (``relation = ["before", "after"]``) is planned by
@@ -55,6 +57,11 @@ def solve(mission: Mission, backend: str | None = None,
         Segment durations [s] that scale the nonlinear rows and size their samples
         (:attr:`~ntgdsl.transcription.Transcription.reference_durations`); default the initial guess's. A
         re-solve passes the old problem's, so that with nothing changed it is the same problem.
+    on_iterate
+        Called after ``on_iteration`` with each iteration and the plan of its iterate (a :class:`Solution`
+        whose ``result`` holds the iterate's variables, cost and violation; its status is meaningless until
+        the end), e.g. to draw the paths converging on a live view. With disjunctive relations, for every
+        node's SQP.
 
     Raises
     ------
@@ -66,13 +73,23 @@ def solve(mission: Mission, backend: str | None = None,
     if any(rel.disjunctive for rel in mission.relations):
         from ntgdsl.branch_and_bound import branch_and_bound
 
-        return branch_and_bound(mission, backend, on_iteration, solve_one=solve)
+        return branch_and_bound(mission, backend, on_iteration,
+                                solve_one=solve if on_iterate is None else functools.partial(solve, on_iterate=on_iterate))
     name = backend or mission.solver.backend
     qp = make_backend(name, mission.solver.qp_tolerance, mission.solver.time_limit)
     t0 = time.perf_counter()
     network = network or check_temporal(mission)
     tr = transcribe(mission, network, user, elapsed=elapsed, reference_durations=reference_durations)
-    result = Sqp(tr, qp).solve(initial_guess(tr) if v0 is None else np.asarray(v0, dtype=float), on_iteration)
+    sqp = Sqp(tr, qp)
+    callback = on_iteration
+    if on_iterate is not None:
+        def callback(it: Iteration) -> None:
+            if on_iteration is not None:
+                on_iteration(it)
+            now = SqpResult(Status.ITERATION_LIMIT, sqp.iterate.copy(), it.cost, it.violation, [], [], name, 0.0,
+                            message=f"SQP iteration {it.k}")
+            on_iterate(it, Solution(mission, tr, now, 0.0))
+    result = sqp.solve(initial_guess(tr) if v0 is None else np.asarray(v0, dtype=float), callback)
     wall = time.perf_counter() - t0
     log.info("%s with %s: %s, cost %.6g, %d iterations, %.3f s", mission.name, name, result.status.value,
              result.cost, result.iterations, wall)

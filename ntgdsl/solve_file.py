@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, Callable
 from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
 
 if TYPE_CHECKING:
+    from ntgdsl.solution import Solution
     from ntgdsl.sqp import Iteration
 
 INVALID, ERROR = "invalid", "error"
@@ -103,7 +104,8 @@ def logged_solve_time(log: str | Path) -> float | None:
 
 
 def solve_file(path: str, text: str | None, backend: str | None = None, log_rate: float | None = None,
-               on_iteration: Callable[[Iteration], None] | None = None) -> FileResult:
+               on_iteration: Callable[[Iteration], None] | None = None,
+               on_iterate: Callable[[Iteration, Solution], None] | None = None) -> FileResult:
     """Load, plan and (optionally) log one mission; never raises for the mission's sake.
 
     Parameters
@@ -118,6 +120,9 @@ def solve_file(path: str, text: str | None, backend: str | None = None, log_rate
         When given, the MCAP log is made with robot states at this rate [Hz] and returned as bytes.
     on_iteration
         Called with each SQP iteration (progress display; in the calling process only).
+    on_iterate
+        Called with each SQP iteration and the plan of its iterate (a live view; in the calling process only;
+        see :func:`ntgdsl.solve.solve`).
 
     Returns
     -------
@@ -131,7 +136,7 @@ def solve_file(path: str, text: str | None, backend: str | None = None, log_rate
 
     try:
         mission = loads_mission(text, source=str(path)) if text is not None else load_mission(path)
-        sol = solve(mission, backend, on_iteration=on_iteration)
+        sol = solve(mission, backend, on_iteration=on_iteration, on_iterate=on_iterate)
     except (MissionError, TemporalInconsistency) as e:
         return FileResult(str(path), invalid_record(path, e), error=str(e))
     except NtgError as e:

@@ -214,6 +214,7 @@ class Sqp:
 
         def record(it: Iteration) -> None:
             history.append(it)
+            self.iterate = v  # the NLP variables after this iteration (a live view draws their paths)
             if on_iteration is not None:
                 on_iteration(it)
 
