@@ -116,3 +116,17 @@ class ModelError(NtgError, ValueError):
 class NoChoiceSolved(NtgError):
     """The branch and bound over a mission's disjunctive relations stopped (``[solver] max_branches`` or
     ``time_limit``) before it solved any choice of one relation per disjunctive statement."""
+
+
+class LiveViewError(NtgError):
+    """The live view (:class:`ntgdsl.live.LiveServer`) cannot start: ``foxglove-sdk`` is not installed (the
+    ``live`` extra of ntg), or the server cannot listen where asked (:class:`PortInUse`, a bad host)."""
+
+
+class PortInUse(LiveViewError):
+    """Another program listens on the live view's port; the message names it and suggests another."""
+
+    def __init__(self, host: str, port: int) -> None:
+        self.host, self.port = host, port
+        super().__init__(f"port {port} on {host} is in use by another program (an `ntg --live` still running?); "
+                         f"choose another, e.g. --live {port + 1 if port < 65535 else 8766}")
