@@ -8,8 +8,9 @@ from __future__ import annotations
 import json
 import logging
 import math
+import sys
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Any, Annotated, Optional
 
 import numpy as np
 import typer
@@ -19,9 +20,21 @@ from rich.table import Table
 from cli.batch import JobsOption, SchedulerOption
 from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error, out, print_json
 from cli.disjunctive import choices_caption, tightened_relations
+from cli.live import (DEFAULT_HOST, HostOption, LingerOption, LiveOption, SpeedOption, check_live_options, live_view,
+                      play, wait_for_viewer, with_default_port)
 from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
 
-app = typer.Typer(
+class _App(typer.Typer):
+    """The typer app, run from the command line with :func:`cli.live.with_default_port` applied to the arguments
+    (``--live`` alone means the default port)."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        if not args and "args" not in kwargs:
+            kwargs["args"] = with_default_port(sys.argv[1:])
+        return super().__call__(*args, **kwargs)
+
+
+app = _App(
     name="ntg",
     help="Plan cooperative multi-robot trajectories under spatial and Allen-style temporal constraints.",
     no_args_is_help=True,
@@ -150,11 +163,17 @@ def solve(
                                                "next to it: <log stem>.layout.json (see `ntg layout`).")] = False,
     jobs: JobsOption = None,
     scheduler: SchedulerOption = None,
+    live: LiveOption = None,
+    host: HostOption = DEFAULT_HOST,
+    speed: SpeedOption = None,
+    linger: LingerOption = 0.0,
 ) -> None:
     """Plan each mission; print its schedule, cost and status; write logs/<mission file stem>.mcap for each.
 
     Logs are written for non-converged plans too (their status is in /plan). Open them in Foxglove or Lichtblick with the layout of `ntg layout`.
     With --jobs or --scheduler the missions are solved in parallel; results still come in input order.
+    With --live (one mission), each SQP iteration is streamed to a live view as it ends (/solver/iterations, and the
+    iterate's paths on /scene), then the written log is played once at --speed.
     """
     from cli.batch import executor_for, solve_files
 
@@ -167,10 +186,39 @@ def solve(
     if with_layout and no_log:
         err.print("error: --layout is written next to the log; drop --no-log", highlight=False, markup=False)
         raise typer.Exit(EXIT_BAD_INPUT)
+    speed = check_live_options(live, speed, linger)
+    if live is not None:
+        if len(files) != 1:
+            error(f"--live streams one mission, but {len(files)} were given")
+            raise typer.Exit(EXIT_BAD_INPUT)
+        for flag, given in (("--jobs", jobs is not None), ("--scheduler", scheduler is not None), ("--no-log", no_log)):
+            if given:
+                error(f"--live solves in this process and plays the log it writes: drop {flag}")
+                raise typer.Exit(EXIT_BAD_INPUT)
     targets = {} if no_log else _log_targets(files, log_out, rate)
-    with executor_for(jobs, scheduler) as executor:
-        code = solve_files(files, backend, targets, rate, executor, lambda r: _print_result(r, as_json), quiet=as_json,
-                           with_layout=with_layout)
+    with live_view(live, host) as server:
+        on_iterate, logs = None, []
+        if server is not None:
+            from ntgdsl.live import iteration_view
+            from ntgdsl.mcap_.messages import solve_channels
+            from ntgdsl.mission import load_mission
+
+            try:  # advertise the log's channels before the viewer subscribes (an invalid mission: reported below)
+                server.add_channels(solve_channels(load_mission(files[0])))
+            except (MissionError, OSError):
+                pass
+            wait_for_viewer(server)
+            on_iterate = iteration_view(server)
+
+        def show(r) -> None:
+            _print_result(r, as_json)
+            logs.append(r.record.get("log"))
+
+        with executor_for(jobs, scheduler) as executor:
+            code = solve_files(files, backend, targets, rate, executor, show, quiet=as_json, with_layout=with_layout,
+                               on_iterate=on_iterate)
+        if server is not None and logs and logs[0]:
+            play(server, Path(logs[0]), speed, linger, skip=["/solver/iterations"])  # those went live already
     raise typer.Exit(code)
 
 

@@ -2,7 +2,8 @@
 
 Exit codes: 0 the mission was completed, 1 it failed (a robot did not finish, a zone was entered, the
 separation broken, a relation broken, no plan at all), 2 bad input or usage (an invalid mission or events
-file, bad --period / --noise / --rate, a log that cannot be written).
+file, bad --period / --noise / --rate / --speed / --linger, a log that cannot be written, a live view that cannot
+start), 130 stopped by Ctrl+C (the log is written completely or not at all).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import typer
 from rich.markup import escape
 
 from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error, out, print_json
+from cli.live import DEFAULT_HOST, HostOption, LingerOption, LiveOption, SpeedOption, check_live_options, live_view, play
 from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
 
 REPLAN_FIELDS = ("t", "trigger", "status", "iterations", "solve_time", "cost", "warm")
@@ -38,12 +40,20 @@ def simulate(
     as_json: Annotated[bool, typer.Option("--json", help="JSON Lines: one per re-solve, then a summary.")] = False,
     rate: Annotated[float, typer.Option("--rate", help="Tick rate of the motion and of the logged states [Hz].")] = 10.0,
     backend: Annotated[Optional[str], typer.Option("--backend", "-b", help="QP backend; default: the mission's.")] = None,
+    live: LiveOption = None,
+    host: HostOption = DEFAULT_HOST,
+    speed: SpeedOption = None,
+    linger: LingerOption = 0.0,
 ) -> None:
     """Execute a mission in closed loop: robots follow the plan (with noise), the world changes at the events,
-    and the planner re-solves warm from the robots' states every period and at each event; write the MCAP log."""
+    and the planner re-solves warm from the robots' states every period and at each event; write the MCAP log.
+
+    With --live, the written log is then played on a live view in real time (scaled by --speed): the same
+    channels and messages as the file.
+    """
     from ntgdsl.backends import known_backend_syntax
     from ntgdsl.events import load_events
-    from ntgdsl.mcap_.simulation import write_simulation
+    from ntgdsl.mcap_.simulation import simulation_channels, write_simulation
     from ntgdsl.mission import load_mission
     from ntgdsl.simulate import simulate as run
 
@@ -52,6 +62,7 @@ def simulate(
         if not (math.isfinite(value) and ok):
             error(f"{name} must be a number {what}, got {value:g}")
             raise typer.Exit(EXIT_BAD_INPUT)
+    speed = check_live_options(live, speed, linger)
     if backend is not None and (bad := known_backend_syntax(backend)):
         error(f"--backend: {bad}")
         raise typer.Exit(EXIT_BAD_INPUT)
@@ -76,30 +87,35 @@ def simulate(
                    f"{rec.iterations:3d} it  {rec.solve_time * 1e3:7.1f} ms  cost {cost}  "
                    f"{'warm' if rec.warm else 'cold'}", highlight=False)
 
-    try:
-        sim = run(mission, evs, period=period, noise=noise, seed=seed, rate=rate, backend=backend, on_replan=show)
-    except TemporalInconsistency as e:
-        error(str(e))
-        raise typer.Exit(EXIT_BAD_INPUT) from None
-    except NtgError as e:  # an unknown backend, a backend that failed beyond a status
-        error(str(e))
-        raise typer.Exit(EXIT_BAD_INPUT) from None
-    try:
-        attach = (events.name, events.read_bytes()) if events is not None else None
-        write_simulation(sim, log_path, attach)
-    except OSError as e:
-        error(f"{e.filename or log_path}: cannot write: {e.strerror or e}")
-        raise typer.Exit(EXIT_BAD_INPUT) from None
-    summary = {"kind": "summary", "mission": mission.name, "status": sim.status, "replans": len(sim.replans) - 1,
-               "min_separation": sim.min_separation, "violations": sim.violations, "log": str(log_path)}
-    if as_json:
-        print_json(summary)
-    else:
-        style = "green" if sim.status == "completed" else "red"
-        sep = "n/a (one robot)" if not math.isfinite(sim.min_separation) else f"{sim.min_separation:.3f} m"
-        out.print(f"{escape(str(mission_file))}: simulation [{style}]{sim.status}[/{style}], {len(sim.replans) - 1} "
-                   f"re-solves, least distance between robots {sep}", highlight=False)
-        for v in sim.violations:
-            err.print(f"  {v}", style="red", highlight=False, markup=False)
-        out.print(f"log: {log_path}", highlight=False, markup=False)
-    raise typer.Exit(EXIT_OK if sim.status == "completed" else EXIT_NO_SOLUTION)
+    with live_view(live, host) as server:
+        if server is not None:
+            server.add_channels(simulation_channels(mission))
+        try:
+            sim = run(mission, evs, period=period, noise=noise, seed=seed, rate=rate, backend=backend, on_replan=show)
+        except TemporalInconsistency as e:
+            error(str(e))
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+        except NtgError as e:  # an unknown backend, a backend that failed beyond a status
+            error(str(e))
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+        try:
+            attach = (events.name, events.read_bytes()) if events is not None else None
+            write_simulation(sim, log_path, attach)
+        except OSError as e:
+            error(f"{e.filename or log_path}: cannot write: {e.strerror or e}")
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+        summary = {"kind": "summary", "mission": mission.name, "status": sim.status, "replans": len(sim.replans) - 1,
+                   "min_separation": sim.min_separation, "violations": sim.violations, "log": str(log_path)}
+        if as_json:
+            print_json(summary)
+        else:
+            style = "green" if sim.status == "completed" else "red"
+            sep = "n/a (one robot)" if not math.isfinite(sim.min_separation) else f"{sim.min_separation:.3f} m"
+            out.print(f"{escape(str(mission_file))}: simulation [{style}]{sim.status}[/{style}], {len(sim.replans) - 1} "
+                       f"re-solves, least distance between robots {sep}", highlight=False)
+            for v in sim.violations:
+                err.print(f"  {v}", style="red", highlight=False, markup=False)
+            out.print(f"log: {log_path}", highlight=False, markup=False)
+        if server is not None:
+            play(server, log_path, speed, linger)
+        raise typer.Exit(EXIT_OK if sim.status == "completed" else EXIT_NO_SOLUTION)

@@ -1,0 +1,114 @@
+"""``--live`` of ``ntg solve`` and ``ntg simulate``: the options, the server's start and errors, waiting for a
+viewer, playing the log and lingering (the library: :mod:`ntgdsl.live`).
+
+Ctrl+C stops the live view cleanly (exit 130); a log being written is finished or not written at all, as
+without ``--live``, and playback only starts once the log is complete.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Annotated, Iterable, Iterator, Optional
+
+import typer
+
+from cli.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, err, error
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from ntgdsl.live import LiveServer
+
+DEFAULT_PORT = 8765  # = ntgdsl.live.DEFAULT_PORT, here so that `ntg --help` imports nothing more
+DEFAULT_HOST = "127.0.0.1"
+CONNECT = "Foxglove or Lichtblick: Open connection → Foxglove WebSocket →"
+
+LiveOption = Annotated[Optional[int], typer.Option(
+    "--live", metavar="[PORT]", min=0, max=65535, show_default=False, rich_help_panel="Live view",
+    help=f"Stream to a live view on PORT (default {DEFAULT_PORT}; 0 picks a free one): {CONNECT} ws://127.0.0.1:PORT. "
+         "Waits for a viewer, then plays the log in real time. Needs the 'live' extra: pip install 'ntg\\[live]'.")]
+HostOption = Annotated[str, typer.Option(
+    "--host", rich_help_panel="Live view", help="Address the live view listens on; 0.0.0.0 exposes it to the network.")]
+SpeedOption = Annotated[Optional[float], typer.Option(
+    "--speed", show_default=False, rich_help_panel="Live view",
+    help="Playback speed of the live view: 1 real time (default), 10 ten times faster.")]
+LingerOption = Annotated[float, typer.Option(
+    "--linger", rich_help_panel="Live view", help="Keep the live view up this long after playing \\[s].")]
+
+
+def with_default_port(argv: list[str]) -> list[str]:
+    """``argv`` with :data:`DEFAULT_PORT` after every ``--live`` that no port follows (typer has no options with an
+    optional value): ``--live`` alone, before another option or before a file name."""
+    out: list[str] = []
+    for i, a in enumerate(argv):
+        out.append(a)
+        if a == "--":
+            return out + argv[i + 1:]
+        if a == "--live" and not (i + 1 < len(argv) and argv[i + 1].isdigit()):
+            out.append(str(DEFAULT_PORT))
+    return out
+
+
+def check_live_options(live: int | None, speed: float | None, linger: float) -> float:
+    """The playback speed (1 by default); exits 2 on a bad --speed or --linger, or either without --live."""
+    if live is None:
+        for name, given in (("--speed", speed is not None), ("--linger", linger != 0.0)):
+            if given:
+                error(f"{name} is for the live view; add --live [PORT]")
+                raise typer.Exit(EXIT_BAD_INPUT)
+        return 1.0
+    speed = 1.0 if speed is None else speed
+    if not (math.isfinite(speed) and speed > 0):
+        error(f"--speed must be a number > 0 (1 = real time), got {speed:g}")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    if not (math.isfinite(linger) and linger >= 0):
+        error(f"--linger must be a number >= 0 [s], got {linger:g}")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    return speed
+
+
+@contextmanager
+def live_view(port: int | None, host: str) -> Iterator[LiveServer | None]:
+    """The live server on ``host``:``port`` for the ``with`` block (None without ``--live``); exits 2 when it
+    cannot start (foxglove-sdk missing, port in use), 130 on Ctrl+C in the block, and stops it in any case."""
+    if port is None:
+        yield None
+        return
+    from ntgdsl.errors import LiveViewError
+    from ntgdsl.live import LiveServer
+
+    try:
+        server = LiveServer(host, port)
+    except LiveViewError as e:
+        error(f"--live: {e}")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    err.print(f"live view: {server.url}  ({CONNECT} {server.url})", highlight=False, markup=False)
+    try:
+        yield server
+    except KeyboardInterrupt:
+        err.print("interrupted: live view stopped", highlight=False, markup=False)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    finally:
+        server.close()
+
+
+def wait_for_viewer(server: LiveServer) -> None:
+    """Block until a viewer subscribes (saying so on stderr when none has yet)."""
+    if not server.wait_for_viewer(timeout=0.0):
+        err.print(f"waiting for a viewer to connect to {server.url} (Ctrl+C to stop) …", highlight=False, markup=False)
+    server.wait_for_viewer()
+
+
+def play(server: LiveServer, log: Path, speed: float, linger: float, skip: Iterable[str] = ()) -> None:
+    """Play a written log on the live view at ``speed`` once a viewer is there, then keep the server up ``linger`` [s]."""
+    from ntgdsl.live import play_log
+
+    wait_for_viewer(server)
+    err.print(f"live view: playing {log} at {speed:g}x", highlight=False, markup=False)
+    sent = play_log(server, log, speed, skip)
+    err.print(f"live view: {sent} messages sent" + (f"; up for {linger:g} s more" if linger > 0 else ""),
+              highlight=False, markup=False)
+    if linger > 0:
+        time.sleep(linger)
