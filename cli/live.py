@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from pathlib import Path
 
     from ntgdsl.live import LiveServer
+    from ntgdsl.mcap_.messages import Channel
 
 DEFAULT_PORT = 8765  # = ntgdsl.live.DEFAULT_PORT, here so that `ntg --help` imports nothing more
 DEFAULT_HOST = "127.0.0.1"
@@ -70,9 +71,10 @@ def check_live_options(live: int | None, speed: float | None, linger: float) -> 
 
 
 @contextmanager
-def live_view(port: int | None, host: str) -> Iterator[LiveServer | None]:
-    """The live server on ``host``:``port`` for the ``with`` block (None without ``--live``); exits 2 when it
-    cannot start (foxglove-sdk missing, port in use), 130 on Ctrl+C in the block, and stops it in any case."""
+def live_view(port: int | None, host: str, channels: Iterable[Channel] = ()) -> Iterator[LiveServer | None]:
+    """The live server on ``host``:``port`` advertising ``channels`` for the ``with`` block (None without
+    ``--live``); exits 2 when it cannot start (foxglove-sdk missing, port in use), 130 on Ctrl+C in the block, and
+    stops it in any case."""
     if port is None:
         yield None
         return
@@ -80,7 +82,7 @@ def live_view(port: int | None, host: str) -> Iterator[LiveServer | None]:
     from ntgdsl.live import LiveServer
 
     try:
-        server = LiveServer(host, port)
+        server = LiveServer(host, port, channels)
     except LiveViewError as e:
         error(f"--live: {e}")
         raise typer.Exit(EXIT_BAD_INPUT) from None

@@ -196,17 +196,20 @@ def solve(
                 error(f"--live solves in this process and plays the log it writes: drop {flag}")
                 raise typer.Exit(EXIT_BAD_INPUT)
     targets = {} if no_log else _log_targets(files, log_out, rate)
-    with live_view(live, host) as server:
+    channels = []
+    if live is not None:
+        from ntgdsl.mcap_.messages import solve_channels
+        from ntgdsl.mission import load_mission
+
+        try:  # the log's channels, advertised from the start (an invalid mission is reported by the solve below)
+            channels = solve_channels(load_mission(files[0]))
+        except (MissionError, OSError):
+            pass
+    with live_view(live, host, channels) as server:
         on_iterate, logs = None, []
         if server is not None:
             from ntgdsl.live import iteration_view
-            from ntgdsl.mcap_.messages import solve_channels
-            from ntgdsl.mission import load_mission
 
-            try:  # advertise the log's channels before the viewer subscribes (an invalid mission: reported below)
-                server.add_channels(solve_channels(load_mission(files[0])))
-            except (MissionError, OSError):
-                pass
             wait_for_viewer(server)
             on_iterate = iteration_view(server)
 

@@ -87,9 +87,7 @@ def simulate(
                    f"{rec.iterations:3d} it  {rec.solve_time * 1e3:7.1f} ms  cost {cost}  "
                    f"{'warm' if rec.warm else 'cold'}", highlight=False)
 
-    with live_view(live, host) as server:
-        if server is not None:
-            server.add_channels(simulation_channels(mission))
+    with live_view(live, host, simulation_channels(mission)) as server:
         try:
             sim = run(mission, evs, period=period, noise=noise, seed=seed, rate=rate, backend=backend, on_replan=show)
         except TemporalInconsistency as e:

@@ -51,6 +51,10 @@ class LiveServer:
         Address to listen on; ``0.0.0.0`` exposes it to the network.
     port
         TCP port; 0 picks a free one (see :attr:`port`).
+    channels
+        Channels to advertise from the start (:meth:`add_channels`). Give every channel known beforehand: a
+        viewer that subscribes to a channel advertised while it is connected may be told "Unknown channel ID"
+        (foxglove-sdk 0.30 advertises it a moment before it can be subscribed to), and miss its first messages.
 
     Raises
     ------
@@ -60,7 +64,7 @@ class LiveServer:
         Another program listens on ``port``.
     """
 
-    def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> None:
+    def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, channels: Iterable[Channel] = ()) -> None:
         try:
             import foxglove
         except ImportError as e:
@@ -70,6 +74,8 @@ class LiveServer:
         self._context = foxglove.Context()  # its own: channels of this server reach no other sink
         self._subscribed = threading.Event()
         self._channels: dict[str, Any] = {}
+        self._server: Any = None
+        self.add_channels(channels)
         try:
             self._server = foxglove.start_server(name="ntg", host=host, port=port, context=self._context,
                                                  server_listener=_listener(foxglove, self._subscribed))
@@ -143,9 +149,10 @@ class LiveServer:
 
     def close(self) -> None:
         """Stop the server (viewers are disconnected); idempotent."""
+        for c in self._channels.values():
+            c.close()
+        self._channels.clear()
         if self._server is not None:
-            for c in self._channels.values():
-                c.close()
             self._server.stop()
             self._server = None
             log.info("live view stopped")

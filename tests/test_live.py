@@ -1,0 +1,248 @@
+"""The live view (``--live``): a WebSocket client of our own (subprotocol foxglove.sdk.v1) subscribes to every
+advertised channel of ``ntg simulate --live`` and ``ntg solve --live`` and receives the log's messages, valid
+against the advertised schemas; errors (port in use, foxglove-sdk missing, bad options) exit 2 without a
+traceback; Ctrl+C exits 130 with the log complete."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from cli.live import DEFAULT_PORT, with_default_port
+from cli.main import app
+
+pytest.importorskip("foxglove", reason="the live view needs foxglove-sdk (the 'live' extra)")
+websockets = pytest.importorskip("websockets")
+jsonschema = pytest.importorskip("jsonschema")
+
+REPO = Path(__file__).resolve().parent.parent
+POPUP = REPO / "missions" / "popup_threat.toml"
+POPUP_EVENTS = REPO / "missions" / "events" / "popup_threat.events.toml"
+runner = CliRunner()
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+async def _watch(port: int, timeout: float) -> tuple[dict[int, dict], list[tuple[int, int, bytes]]]:
+    """Connect (retrying until the server is up), subscribe to every channel as it is advertised, and collect the
+    binary message frames until the server closes: (advertised channels by id, [(channel id, log time, payload)])."""
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], max_size=None)
+            break
+        except OSError:
+            if time.monotonic() > end:
+                raise
+            await asyncio.sleep(0.05)
+    channels: dict[int, dict] = {}
+    subscriptions: dict[int, int] = {}
+    frames: list[tuple[int, int, bytes]] = []
+    async with ws:
+        assert ws.subprotocol == "foxglove.sdk.v1"
+        try:
+            while True:
+                m = await asyncio.wait_for(ws.recv(), max(end - time.monotonic(), 0.1))
+                if isinstance(m, str):
+                    op = json.loads(m)
+                    if op["op"] == "advertise":
+                        new = []
+                        for c in op["channels"]:
+                            channels[c["id"]] = c
+                            subscriptions[len(subscriptions) + 1] = c["id"]
+                            new.append({"id": len(subscriptions), "channelId": c["id"]})
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
+                    continue
+                assert m[0] == 1  # message data
+                sub, log_time = struct.unpack_from("<IQ", m, 1)
+                frames.append((subscriptions[sub], log_time, bytes(m[13:])))
+        except websockets.ConnectionClosed:
+            pass
+    return channels, frames
+
+
+def run_live(args: list[str], port: int, timeout: float = 60.0) -> tuple[subprocess.CompletedProcess, dict[str, list]]:
+    """Run ``ntg ARGS`` (which include ``--live PORT``) with a viewer of our own: the process's result and, per
+    advertised topic, the messages received [(log time, payload)] (the topic's advertisement under key ``(topic,)``)."""
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", *args], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        channels, frames = asyncio.run(_watch(port, timeout))
+        out, err = proc.communicate(timeout=timeout)
+    finally:
+        proc.kill()
+    by_topic: dict = defaultdict(list)
+    for cid, c in channels.items():
+        by_topic[(c["topic"],)] = c
+    for cid, log_time, payload in frames:
+        by_topic[channels[cid]["topic"]].append((log_time, payload))
+    return subprocess.CompletedProcess(args, proc.returncode, out, err), by_topic
+
+
+def stored(log: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """Per topic, a log's messages as stored [(log time, bytes)], in log-time order."""
+    from mcap.reader import make_reader
+
+    out: dict[str, list] = defaultdict(list)
+    with log.open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(log_time_order=True):
+            out[channel.topic].append((message.log_time, message.data))
+    return out
+
+
+def assert_valid(received: dict, topics: list[str]) -> None:
+    """Every message of ``topics`` decodes as JSON and is valid against the schema advertised with its channel."""
+    for topic in topics:
+        c = received[(topic,)]
+        assert c["encoding"] == "json" and c["schemaEncoding"] == "jsonschema", c
+        schema = json.loads(c["schema"])
+        validator = jsonschema.validators.validator_for(schema)(schema)
+        for _, payload in received[topic]:
+            validator.validate(json.loads(payload))
+
+
+def test_simulate_live_streams_the_log_it_writes(tmp_path: Path) -> None:
+    """`ntg simulate --live` advertises every channel of its log and sends every message of it (states, scene,
+    plans, replans, log), the same bytes in the same order, each valid against the advertised schema."""
+    port, log = free_port(), tmp_path / "popup.mcap"
+    t0 = time.monotonic()
+    res, received = run_live(["simulate", str(POPUP), "-e", str(POPUP_EVENTS), "-o", str(log), "--json",
+                              "--live", str(port), "--speed", "100", "--linger", "0.2"], port)
+    assert res.returncode == 0, res.stderr
+    assert "Traceback" not in res.stderr
+    summary = json.loads(res.stdout.splitlines()[-1])
+    file = stored(log)
+    topics = sorted(t for t in received if isinstance(t, str))
+    assert sorted(t[0] for t in received if isinstance(t, tuple)) == sorted(file) == topics
+    for topic in ("/robots/uav1/state", "/robots/uav2/state", "/tf", "/scene", "/plan", "/replan", "/log"):
+        assert received[topic], topic
+    assert len(received["/replan"]) == summary["replans"] + 1
+    for topic in topics:
+        assert received[topic] == file[topic], topic
+    assert_valid(received, topics)
+    # in real time / 100: the log's span, and no faster
+    span = (max(t for m in file.values() for t, _ in m) - min(t for m in file.values() for t, _ in m)) / 1e9
+    assert time.monotonic() - t0 > span / 100
+    assert received[("/scene",)]["schemaName"] == "foxglove.SceneUpdate"
+
+
+def test_solve_live_streams_every_iteration_then_the_plan(tmp_path: Path) -> None:
+    """`ntg solve --live` sends one /solver/iterations message per SQP iteration (as many as the run reports) with
+    a /scene of the iterate's paths each, then the written log (iterations left out: they went live)."""
+    port, log = free_port(), tmp_path / "popup.mcap"
+    res, received = run_live(["solve", str(POPUP), "-o", str(log), "--json", "--live", str(port), "--speed", "100",
+                              "--linger", "0.2"], port)
+    assert res.returncode == 0, res.stderr
+    record = json.loads(res.stdout.splitlines()[-1])
+    iterations = [json.loads(p) for _, p in received["/solver/iterations"]]
+    assert record["iterations"] >= 2
+    assert len(iterations) == record["iterations"]
+    assert [m["index"] for m in iterations] == list(range(record["iterations"]))
+    scenes = [json.loads(p) for _, p in received["/scene"]]
+    assert len(scenes) == record["iterations"] + 1  # one per iteration, then the log's
+    robots = [r["name"] for r in record["robots"]]
+    for scene in scenes:
+        ids = {e["id"] for e in scene["entities"]}
+        assert {f"path/{r}" for r in robots} <= ids
+    first, last = (next(e for e in s["entities"] if e["id"] == f"path/{robots[0]}") for s in (scenes[0], scenes[-2]))
+    assert first["lines"][0]["points"] != last["lines"][0]["points"]  # the paths moved as the SQP went
+    file = stored(log)
+    assert sorted(t[0] for t in received if isinstance(t, tuple)) == sorted(file)
+    assert received["/scene"][-1] == file["/scene"][-1]
+    for topic in file:
+        if topic not in ("/scene", "/solver/iterations"):
+            assert received[topic] == file[topic], topic
+    assert_valid(received, sorted(t for t in received if isinstance(t, str)))
+
+
+@pytest.mark.parametrize("command", ["simulate", "solve"])
+def test_port_in_use_exits_2_naming_it(command: str, tmp_path: Path) -> None:
+    """A port another program listens on: exit 2, the port named and another suggested, no traceback."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        res = subprocess.run([sys.executable, "-m", "cli.main", command, str(POPUP), "-o", str(tmp_path / "x.mcap"),
+                              "--live", str(port)], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2, res.stderr
+    assert f"port {port} on 127.0.0.1 is in use" in res.stderr
+    assert f"--live {port + 1}" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert not (tmp_path / "x.mcap").exists()
+
+
+def test_without_foxglove_sdk_names_the_extra(monkeypatch, tmp_path: Path) -> None:
+    """Without foxglove-sdk, --live exits 2 with the install command of the 'live' extra."""
+    monkeypatch.setitem(sys.modules, "foxglove", None)  # import foxglove now raises ImportError
+    for command in ("simulate", "solve"):
+        res = runner.invoke(app, [command, str(POPUP), "-o", str(tmp_path / "x.mcap"), "--live", str(free_port())])
+        assert res.exit_code == 2, res.output
+        assert "pip install 'ntg[live]'" in res.stderr
+        assert res.exception is None or isinstance(res.exception, SystemExit)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["simulate", str(POPUP), "--speed", "2"], "--speed is for the live view"),
+    (["solve", str(POPUP), "--linger", "2"], "--linger is for the live view"),
+    (["simulate", str(POPUP), "--live", "0", "--speed", "0"], "--speed must be a number > 0"),
+    (["solve", str(POPUP), "--live", "0", "--linger", "-1"], "--linger must be a number >= 0"),
+    (["solve", str(POPUP), str(POPUP), "--live", "0"], "--live streams one mission, but 2 were given"),
+    (["solve", str(POPUP), "--live", "0", "--no-log"], "drop --no-log"),
+    (["solve", str(POPUP), "--live", "0", "--jobs", "2"], "drop --jobs"),
+])
+def test_bad_live_options_exit_2(args: list[str], message: str) -> None:
+    """Bad or misplaced live-view options: exit 2 and a message that says what to change."""
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2, res.output
+    assert message in res.stderr
+
+
+def test_live_alone_means_the_default_port() -> None:
+    """`--live` with no port after it (at the end, before an option or a file) gets the default port."""
+    d = str(DEFAULT_PORT)
+    assert with_default_port(["solve", "m.toml", "--live"]) == ["solve", "m.toml", "--live", d]
+    assert with_default_port(["solve", "--live", "m.toml"]) == ["solve", "--live", d, "m.toml"]
+    assert with_default_port(["solve", "m.toml", "--live", "--speed", "3"]) == ["solve", "m.toml", "--live", d, "--speed", "3"]
+    assert with_default_port(["solve", "m.toml", "--live", "9000"]) == ["solve", "m.toml", "--live", "9000"]
+    assert with_default_port(["solve", "m.toml", "--live=9000"]) == ["solve", "m.toml", "--live=9000"]
+    assert with_default_port(["solve", "--", "--live"]) == ["solve", "--", "--live"]
+
+
+def test_ctrl_c_stops_cleanly_with_the_log_complete(tmp_path: Path) -> None:
+    """Ctrl+C while the live view waits for a viewer: exit 130, no traceback, the log written and readable."""
+    from ntgdsl.mcap_ import read_mcap
+
+    log = tmp_path / "popup.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", "simulate", str(POPUP), "--period", "100", "-o", str(log),
+                             "--live", str(free_port())], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        end = time.monotonic() + 60
+        while not log.exists() and time.monotonic() < end and proc.poll() is None:
+            time.sleep(0.05)
+        time.sleep(0.3)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    assert read_mcap(log).plan["status"] == "converged"
+    assert not [p for p in os.listdir(tmp_path) if p != log.name]  # no temporary file left
