@@ -7,6 +7,8 @@ solution; every message is JSON with a JSON Schema schema stored in the file
 metadata, attachments) and the ``/plan`` message; :func:`read_mcap` reads every message too.
 :func:`foxglove_layout` (:mod:`~ntgdsl.mcap_.layout`) is the viewer layout for these logs, and
 :func:`log_layout` the same built from a log's data (every robot, the camera on its scene).
+The live view (:mod:`ntgdsl.live`) carries the same channels, schemas and encoded messages over a
+Foxglove WebSocket server.
 
 Time
 ----
