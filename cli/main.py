@@ -187,6 +187,7 @@ def solve(
         err.print("error: --layout is written next to the log; drop --no-log", highlight=False, markup=False)
         raise typer.Exit(EXIT_BAD_INPUT)
     speed = check_live_options(live, speed, linger)
+    channels = []
     if live is not None:
         if len(files) != 1:
             error(f"--live streams one mission, but {len(files)} were given")
@@ -195,19 +196,17 @@ def solve(
             if given:
                 error(f"--live solves in this process and plays the log it writes: drop {flag}")
                 raise typer.Exit(EXIT_BAD_INPUT)
-    targets = {} if no_log else _log_targets(files, log_out, rate)
-    channels = []
-    if live is not None:
         from ntgdsl.mcap_.messages import solve_channels
         from ntgdsl.mission import load_mission
 
-        try:  # the log's channels, advertised from the start (an invalid mission is reported by the solve below)
+        try:  # the log's channels, advertised from the start
             channels = solve_channels(load_mission(files[0]))
         except (MissionError, OSError):
-            pass
+            pass  # reported by the solve below, without waiting for a viewer
+    targets = {} if no_log else _log_targets(files, log_out, rate)
     with live_view(live, host, channels) as server:
         on_iterate, logs = None, []
-        if server is not None:
+        if server is not None and channels:
             from ntgdsl.live import iteration_view
 
             wait_for_viewer(server)
@@ -220,7 +219,7 @@ def solve(
         with executor_for(jobs, scheduler) as executor:
             code = solve_files(files, backend, targets, rate, executor, show, quiet=as_json, with_layout=with_layout,
                                on_iterate=on_iterate)
-        if server is not None and logs and logs[0]:
+        if on_iterate is not None and logs and logs[0]:
             play(server, Path(logs[0]), speed, linger, skip=["/solver/iterations"])  # those went live already
     raise typer.Exit(code)
 

@@ -246,3 +246,13 @@ def test_ctrl_c_stops_cleanly_with_the_log_complete(tmp_path: Path) -> None:
     assert "Traceback" not in err and "interrupted" in err
     assert read_mcap(log).plan["status"] == "converged"
     assert not [p for p in os.listdir(tmp_path) if p != log.name]  # no temporary file left
+
+
+def test_invalid_mission_with_live_is_reported_without_waiting(tmp_path: Path) -> None:
+    """`ntg solve --live` of an invalid mission reports it and exits 2 at once (no viewer awaited)."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[mission]\nname = "x"\n')
+    res = runner.invoke(app, ["solve", str(bad), "-o", str(tmp_path / "bad.mcap"), "--live", "0"])
+    assert res.exit_code == 2, res.output
+    assert "at least one [[robots]] entry" in res.stderr
+    assert "waiting for a viewer" not in res.stderr
