@@ -110,7 +110,7 @@ def compare(
         msg = known_backend_syntax(n)
         if msg:
             err.print(f"warning: {msg}; it is reported as unknown_backend", style="yellow", highlight=False,
-                       markup=False)
+                      markup=False)
 
     total = len(missions) * len(names) * repeats
     env = environment()  # date and source revision as the runs start

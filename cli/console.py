@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from contextlib import contextmanager
+from typing import Any, Iterator
 
 from rich.console import Console
 from rich.text import Text
@@ -45,3 +46,16 @@ def finite(obj: Any) -> Any:
 def print_json(d: dict[str, Any]) -> None:
     """Print ``d`` as one line of strict JSON on standard output."""
     out.print(json.dumps(finite(d), allow_nan=False), soft_wrap=True, highlight=False, markup=False)
+
+
+@contextmanager
+def ctrl_c_exits(what: str) -> Iterator[None]:
+    """Ctrl+C in the block ends the command with ``interrupted: <what> stopped`` and exit code 130, no traceback
+    (files being written are finished or not written at all: every writer is atomic)."""
+    import typer
+
+    try:
+        yield
+    except KeyboardInterrupt:
+        err.print(f"interrupted: {what} stopped", highlight=False, markup=False)
+        raise typer.Exit(EXIT_INTERRUPTED) from None

@@ -45,5 +45,5 @@ def export(
         error(f"{output}: cannot write: {e.strerror or e}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
     out.print(f"wrote {output}: {len(table)} rows ({len(table.robots)} robots × {table.times} times, {kind})",
-               highlight=False, markup=False)
+              highlight=False, markup=False)
     raise typer.Exit(EXIT_OK)

@@ -10,20 +10,23 @@ from __future__ import annotations
 import math
 import time
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Annotated, Iterable, Iterator, Optional
+from typing import TYPE_CHECKING, Annotated, Callable, Iterable, Iterator, Optional
 
 import typer
 
-from cli.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, err, error
+from cli.console import EXIT_BAD_INPUT, ctrl_c_exits, err, error
+from ntgdsl.live import DEFAULT_HOST, DEFAULT_PORT, check_speed  # standard library only: `ntg --help` stays fast
 
 if TYPE_CHECKING:
     from pathlib import Path
 
     from ntgdsl.live import LiveServer
     from ntgdsl.mcap_.messages import Channel
+    from ntgdsl.solution import Solution
+    from ntgdsl.sqp import Iteration
 
-DEFAULT_PORT = 8765  # = ntgdsl.live.DEFAULT_PORT, here so that `ntg --help` imports nothing more
-DEFAULT_HOST = "127.0.0.1"
+__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "check_live_options", "live_view", "play", "wait_for_viewer",
+           "waits_for_a_viewer", "with_default_port"]
 CONNECT = "Foxglove or Lichtblick: Open connection → Foxglove WebSocket →"
 
 LiveOption = Annotated[Optional[int], typer.Option(
@@ -35,8 +38,9 @@ HostOption = Annotated[str, typer.Option(
 SpeedOption = Annotated[Optional[float], typer.Option(
     "--speed", show_default=False, rich_help_panel="Live view",
     help="Playback speed of the live view: 1 real time (default), 10 ten times faster.")]
-LingerOption = Annotated[float, typer.Option(
-    "--linger", rich_help_panel="Live view", help="Keep the live view up this long after playing \\[s].")]
+LingerOption = Annotated[Optional[float], typer.Option(
+    "--linger", show_default=False, rich_help_panel="Live view",
+    help="Keep the live view up this long after playing \\[s] (default 0).")]
 
 
 def with_default_port(argv: list[str]) -> list[str]:
@@ -52,22 +56,25 @@ def with_default_port(argv: list[str]) -> list[str]:
     return out
 
 
-def check_live_options(live: int | None, speed: float | None, linger: float) -> float:
-    """The playback speed (1 by default); exits 2 on a bad --speed or --linger, or either without --live."""
+def check_live_options(live: int | None, speed: float | None, linger: float | None) -> tuple[float, float]:
+    """The playback speed (1 by default) and the linger time [s] (0 by default); exits 2 on a bad --speed or
+    --linger, or either without --live."""
     if live is None:
-        for name, given in (("--speed", speed is not None), ("--linger", linger != 0.0)):
+        for name, given in (("--speed", speed is not None), ("--linger", linger is not None)):
             if given:
                 error(f"{name} is for the live view; add --live [PORT]")
                 raise typer.Exit(EXIT_BAD_INPUT)
-        return 1.0
-    speed = 1.0 if speed is None else speed
-    if not (math.isfinite(speed) and speed > 0):
-        error(f"--speed must be a number > 0 (1 = real time), got {speed:g}")
-        raise typer.Exit(EXIT_BAD_INPUT)
+        return 1.0, 0.0
+    try:
+        speed = check_speed(1.0 if speed is None else speed, "--speed")
+    except ValueError as e:
+        error(str(e))
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    linger = 0.0 if linger is None else linger
     if not (math.isfinite(linger) and linger >= 0):
         error(f"--linger must be a number >= 0 [s], got {linger:g}")
         raise typer.Exit(EXIT_BAD_INPUT)
-    return speed
+    return speed, linger
 
 
 @contextmanager
@@ -88,10 +95,8 @@ def live_view(port: int | None, host: str, channels: Iterable[Channel] = ()) -> 
         raise typer.Exit(EXIT_BAD_INPUT) from None
     err.print(f"live view: {server.url}  ({CONNECT} {server.url})", highlight=False, markup=False)
     try:
-        yield server
-    except KeyboardInterrupt:
-        err.print("interrupted: live view stopped", highlight=False, markup=False)
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+        with ctrl_c_exits("live view"):
+            yield server
     finally:
         server.close()
 
@@ -101,6 +106,22 @@ def wait_for_viewer(server: LiveServer) -> None:
     if not server.wait_for_viewer(timeout=0.0):
         err.print(f"waiting for a viewer to connect to {server.url} (Ctrl+C to stop) …", highlight=False, markup=False)
     server.wait_for_viewer()
+
+
+def waits_for_a_viewer(server: LiveServer,
+                       view: Callable[[Iteration, Solution], None]) -> Callable[[Iteration, Solution], None]:
+    """``view`` that first waits for a viewer, at the solve's first iteration: whatever fails before it (a bad
+    mission, timing that cannot hold, a backend not installed) is reported at once, not after a viewer came."""
+    waited = False
+
+    def first_waits(it: Iteration, plan: Solution) -> None:
+        nonlocal waited
+        if not waited:
+            wait_for_viewer(server)
+            waited = True
+        view(it, plan)
+
+    return first_waits
 
 
 def play(server: LiveServer, log: Path, speed: float, linger: float, skip: Iterable[str] = ()) -> None:

@@ -18,10 +18,10 @@ from rich.markup import escape
 from rich.table import Table
 
 from cli.batch import JobsOption, SchedulerOption
-from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error, out, print_json
+from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, ctrl_c_exits, err, error, out, print_json
 from cli.disjunctive import choices_caption, tightened_relations
 from cli.live import (DEFAULT_HOST, HostOption, LingerOption, LiveOption, SpeedOption, check_live_options, live_view,
-                      play, wait_for_viewer, with_default_port)
+                      play, waits_for_a_viewer, with_default_port)
 from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
 
 class _App(typer.Typer):
@@ -166,7 +166,7 @@ def solve(
     live: LiveOption = None,
     host: HostOption = DEFAULT_HOST,
     speed: SpeedOption = None,
-    linger: LingerOption = 0.0,
+    linger: LingerOption = None,
 ) -> None:
     """Plan each mission; print its schedule, cost and status; write logs/<mission file stem>.mcap for each.
 
@@ -186,7 +186,7 @@ def solve(
     if with_layout and no_log:
         err.print("error: --layout is written next to the log; drop --no-log", highlight=False, markup=False)
         raise typer.Exit(EXIT_BAD_INPUT)
-    speed = check_live_options(live, speed, linger)
+    speed, linger = check_live_options(live, speed, linger)
     channels = []
     if live is not None:
         if len(files) != 1:
@@ -204,13 +204,12 @@ def solve(
         except (MissionError, OSError):
             pass  # reported by the solve below, without waiting for a viewer
     targets = {} if no_log else _log_targets(files, log_out, rate)
-    with live_view(live, host, channels) as server:
+    with ctrl_c_exits("solve"), live_view(live, host, channels) as server:
         on_iterate, logs = None, []
         if server is not None and channels:
             from ntgdsl.live import iteration_view
 
-            wait_for_viewer(server)
-            on_iterate = iteration_view(server)
+            on_iterate = waits_for_a_viewer(server, iteration_view(server))
 
         def show(r) -> None:
             _print_result(r, as_json)

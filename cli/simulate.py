@@ -15,7 +15,7 @@ from typing import Annotated, Optional
 import typer
 from rich.markup import escape
 
-from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error, out, print_json
+from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, ctrl_c_exits, err, error, out, print_json
 from cli.live import DEFAULT_HOST, HostOption, LingerOption, LiveOption, SpeedOption, check_live_options, live_view, play
 from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
 
@@ -43,7 +43,7 @@ def simulate(
     live: LiveOption = None,
     host: HostOption = DEFAULT_HOST,
     speed: SpeedOption = None,
-    linger: LingerOption = 0.0,
+    linger: LingerOption = None,
 ) -> None:
     """Execute a mission in closed loop: robots follow the plan (with noise), the world changes at the events,
     and the planner re-solves warm from the robots' states every period and at each event; write the MCAP log.
@@ -62,7 +62,7 @@ def simulate(
         if not (math.isfinite(value) and ok):
             error(f"{name} must be a number {what}, got {value:g}")
             raise typer.Exit(EXIT_BAD_INPUT)
-    speed = check_live_options(live, speed, linger)
+    speed, linger = check_live_options(live, speed, linger)
     if backend is not None and (bad := known_backend_syntax(backend)):
         error(f"--backend: {bad}")
         raise typer.Exit(EXIT_BAD_INPUT)
@@ -84,10 +84,10 @@ def simulate(
         style = "green" if rec.accepted else "red"
         cost = "n/a" if rec.cost is None else f"{rec.cost:.6g}"
         out.print(f"t = {rec.t:7.2f} s  {escape(rec.trigger):12s} [{style}]{rec.status:15s}[/{style}] "
-                   f"{rec.iterations:3d} it  {rec.solve_time * 1e3:7.1f} ms  cost {cost}  "
+                  f"{rec.iterations:3d} it  {rec.solve_time * 1e3:7.1f} ms  cost {cost}  "
                    f"{'warm' if rec.warm else 'cold'}", highlight=False)
 
-    with live_view(live, host, simulation_channels(mission)) as server:
+    with ctrl_c_exits("simulation"), live_view(live, host, simulation_channels(mission)) as server:
         try:
             sim = run(mission, evs, period=period, noise=noise, seed=seed, rate=rate, backend=backend, on_replan=show)
         except TemporalInconsistency as e:
@@ -110,7 +110,7 @@ def simulate(
             style = "green" if sim.status == "completed" else "red"
             sep = "n/a (one robot)" if not math.isfinite(sim.min_separation) else f"{sim.min_separation:.3f} m"
             out.print(f"{escape(str(mission_file))}: simulation [{style}]{sim.status}[/{style}], {len(sim.replans) - 1} "
-                       f"re-solves, least distance between robots {sep}", highlight=False)
+                      f"re-solves, least distance between robots {sep}", highlight=False)
             for v in sim.violations:
                 err.print(f"  {v}", style="red", highlight=False, markup=False)
             out.print(f"log: {log_path}", highlight=False, markup=False)

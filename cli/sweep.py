@@ -140,6 +140,6 @@ def sweep(
     for r in runs:
         if not r.success:
             out.print(f"  failed: seed {r.seed}: {r.status} (re-run: {rerun} --only {r.seed})", highlight=False,
-                       markup=False)
+                      markup=False)
     out.print(f"report: {written.markdown}  ({elapsed:.1f} s)", highlight=False, markup=False)
     raise typer.Exit(EXIT_INTERRUPTED if interrupted else EXIT_OK if len(ok) == len(runs) else EXIT_NO_SOLUTION)

@@ -79,8 +79,10 @@ class LiveServer:
         try:
             self._server = foxglove.start_server(name="ntg", host=host, port=port, context=self._context,
                                                  server_listener=_listener(foxglove, self._subscribed))
-        except RuntimeError as e:  # the SDK's FoxgloveError
-            if "in use" in str(e).lower():
+        except Exception as e:  # the SDK's FoxgloveError (a RuntimeError), or a bad host
+            self.close()
+            text = str(e).lower()
+            if "in use" in text or "only one usage" in text:  # Linux, macOS / Windows
                 raise PortInUse(host, port) from e
             raise LiveViewError(f"cannot start the live view on {host}:{port}: {e}") from e
         log.info("live view listening at %s", self.url)
@@ -175,10 +177,11 @@ def _listener(foxglove: Any, subscribed: threading.Event) -> Any:
     return Listener()
 
 
-def check_speed(speed: float) -> float:
-    """``speed`` as a float, or ValueError when it is not a positive finite number."""
+def check_speed(speed: float, name: str = "speed") -> float:
+    """``speed`` as a float, or ValueError (naming it ``name``) when it is not a positive finite number."""
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
-        raise ValueError(f"speed must be a positive number (1 = real time), got {speed!r}")
+        raise ValueError(f"{name} must be a number > 0 (1 = real time), got {speed:g}" if isinstance(speed, (int, float))
+                         else f"{name} must be a number > 0 (1 = real time), got {speed!r}")
     return float(speed)
 
 

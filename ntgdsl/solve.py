@@ -81,15 +81,16 @@ def solve(mission: Mission, backend: str | None = None,
     network = network or check_temporal(mission)
     tr = transcribe(mission, network, user, elapsed=elapsed, reference_durations=reference_durations)
     sqp = Sqp(tr, qp)
-    callback = on_iteration
-    if on_iterate is not None:
-        def callback(it: Iteration) -> None:
-            if on_iteration is not None:
-                on_iteration(it)
-            now = SqpResult(Status.ITERATION_LIMIT, sqp.iterate.copy(), it.cost, it.violation, [], [], name, 0.0,
-                            message=f"SQP iteration {it.k}")
-            on_iterate(it, Solution(mission, tr, now, 0.0))
-    result = sqp.solve(initial_guess(tr) if v0 is None else np.asarray(v0, dtype=float), callback)
+    def both(it: Iteration) -> None:
+        if on_iteration is not None:
+            on_iteration(it)
+        assert on_iterate is not None and sqp.iterate is not None
+        now = SqpResult(status=Status.ITERATION_LIMIT, v=sqp.iterate.copy(), cost=it.cost, violation=it.violation,
+                        history=[], violations=[], backend=name, solve_time=0.0, message=f"SQP iteration {it.k}")
+        on_iterate(it, Solution(mission, tr, now, 0.0))
+
+    result = sqp.solve(initial_guess(tr) if v0 is None else np.asarray(v0, dtype=float),
+                       on_iteration if on_iterate is None else both)
     wall = time.perf_counter() - t0
     log.info("%s with %s: %s, cost %.6g, %d iterations, %.3f s", mission.name, name, result.status.value,
              result.cost, result.iterations, wall)

@@ -147,6 +147,8 @@ class Sqp:
         """Initial l1 penalty weight [cost/m]."""
         self.feasibility_tolerance = scales.feasibility_tolerance
         """Largest violation accepted as feasible [m]."""
+        self.iterate: np.ndarray | None = None
+        """The NLP variables after the last iteration of :meth:`solve` (None before its first one)."""
 
     @property
     def bound_rows(self) -> np.ndarray:

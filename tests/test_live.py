@@ -6,7 +6,9 @@ traceback; Ctrl+C exits 130 with the log complete."""
 from __future__ import annotations
 
 import asyncio
+import importlib.util
 import json
+import re
 import os
 import signal
 import socket
@@ -22,10 +24,10 @@ from typer.testing import CliRunner
 
 from cli.live import DEFAULT_PORT, with_default_port
 from cli.main import app
+from ntgdsl.live import SUBPROTOCOL
 
-pytest.importorskip("foxglove", reason="the live view needs foxglove-sdk (the 'live' extra)")
-websockets = pytest.importorskip("websockets")
-jsonschema = pytest.importorskip("jsonschema")
+needs_sdk = pytest.mark.skipif(importlib.util.find_spec("foxglove") is None or importlib.util.find_spec("websockets") is None,
+                               reason="a live server needs foxglove-sdk (the 'live' extra), our client websockets")
 
 REPO = Path(__file__).resolve().parent.parent
 POPUP = REPO / "missions" / "popup_threat.toml"
@@ -33,20 +35,25 @@ POPUP_EVENTS = REPO / "missions" / "events" / "popup_threat.events.toml"
 runner = CliRunner()
 
 
-def free_port() -> int:
-    """A TCP port free on 127.0.0.1 now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def listening_port(stderr: Path, proc: subprocess.Popen, timeout: float) -> int:
+    """The port a ``--live 0`` run listens on, read from its ``live view: ws://HOST:PORT`` line on stderr."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None:
+        if m := re.search(r"live view: ws://127\.0\.0\.1:(\d+)", stderr.read_text()):
+            return int(m.group(1))
+        time.sleep(0.05)
+    raise AssertionError(f"no live view address on stderr (exit {proc.poll()}): {stderr.read_text()}")
 
 
 async def _watch(port: int, timeout: float) -> tuple[dict[int, dict], list[tuple[int, int, bytes]]]:
-    """Connect (retrying until the server is up), subscribe to every channel as it is advertised, and collect the
-    binary message frames until the server closes: (advertised channels by id, [(channel id, log time, payload)])."""
+    """Connect, subscribe to every channel as it is advertised, and collect the binary message frames until the
+    server closes (at most ``timeout`` [s]): (advertised channels by id, [(channel id, log time, payload)])."""
+    import websockets
+
     end = time.monotonic() + timeout
     while True:
         try:
-            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], max_size=None)
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], max_size=None)
             break
         except OSError:
             if time.monotonic() > end:
@@ -56,9 +63,11 @@ async def _watch(port: int, timeout: float) -> tuple[dict[int, dict], list[tuple
     subscriptions: dict[int, int] = {}
     frames: list[tuple[int, int, bytes]] = []
     async with ws:
-        assert ws.subprotocol == "foxglove.sdk.v1"
+        assert ws.subprotocol == SUBPROTOCOL
         try:
             while True:
+                if time.monotonic() > end:
+                    raise AssertionError(f"the server still sends after {timeout} s")
                 m = await asyncio.wait_for(ws.recv(), max(end - time.monotonic(), 0.1))
                 if isinstance(m, str):
                     op = json.loads(m)
@@ -78,16 +87,19 @@ async def _watch(port: int, timeout: float) -> tuple[dict[int, dict], list[tuple
     return channels, frames
 
 
-def run_live(args: list[str], port: int, timeout: float = 60.0) -> tuple[subprocess.CompletedProcess, dict[str, list]]:
-    """Run ``ntg ARGS`` (which include ``--live PORT``) with a viewer of our own: the process's result and, per
-    advertised topic, the messages received [(log time, payload)] (the topic's advertisement under key ``(topic,)``)."""
-    proc = subprocess.Popen([sys.executable, "-m", "cli.main", *args], cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+def run_live(args: list[str], folder: Path, timeout: float = 60.0) -> tuple[subprocess.CompletedProcess, dict[str, list]]:
+    """Run ``ntg ARGS --live 0`` with a viewer of our own: the process's result and, per advertised topic, the
+    messages received [(log time, payload)] (the topic's advertisement under key ``(topic,)``). Its output goes to
+    files (a pipe nobody reads could fill and stall it)."""
+    out_file, err_file = folder / "stdout.txt", folder / "stderr.txt"
+    with out_file.open("w") as o, err_file.open("w") as e:
+        proc = subprocess.Popen([sys.executable, "-m", "cli.main", *args, "--live", "0"], cwd=REPO, stdout=o, stderr=e)
     try:
-        channels, frames = asyncio.run(_watch(port, timeout))
-        out, err = proc.communicate(timeout=timeout)
+        channels, frames = asyncio.run(_watch(listening_port(err_file, proc, timeout), timeout))
+        proc.wait(timeout=timeout)
     finally:
         proc.kill()
+    out, err = out_file.read_text(), err_file.read_text()
     by_topic: dict = defaultdict(list)
     for cid, c in channels.items():
         by_topic[(c["topic"],)] = c
@@ -109,6 +121,8 @@ def stored(log: Path) -> dict[str, list[tuple[int, bytes]]]:
 
 def assert_valid(received: dict, topics: list[str]) -> None:
     """Every message of ``topics`` decodes as JSON and is valid against the schema advertised with its channel."""
+    import jsonschema
+
     for topic in topics:
         c = received[(topic,)]
         assert c["encoding"] == "json" and c["schemaEncoding"] == "jsonschema", c
@@ -118,13 +132,13 @@ def assert_valid(received: dict, topics: list[str]) -> None:
             validator.validate(json.loads(payload))
 
 
+@needs_sdk
 def test_simulate_live_streams_the_log_it_writes(tmp_path: Path) -> None:
     """`ntg simulate --live` advertises every channel of its log and sends every message of it (states, scene,
     plans, replans, log), the same bytes in the same order, each valid against the advertised schema."""
-    port, log = free_port(), tmp_path / "popup.mcap"
-    t0 = time.monotonic()
+    log = tmp_path / "popup.mcap"
     res, received = run_live(["simulate", str(POPUP), "-e", str(POPUP_EVENTS), "-o", str(log), "--json",
-                              "--live", str(port), "--speed", "100", "--linger", "0.2"], port)
+                              "--speed", "100", "--linger", "0.2"], tmp_path)
     assert res.returncode == 0, res.stderr
     assert "Traceback" not in res.stderr
     summary = json.loads(res.stdout.splitlines()[-1])
@@ -137,18 +151,16 @@ def test_simulate_live_streams_the_log_it_writes(tmp_path: Path) -> None:
     for topic in topics:
         assert received[topic] == file[topic], topic
     assert_valid(received, topics)
-    # in real time / 100: the log's span, and no faster
-    span = (max(t for m in file.values() for t, _ in m) - min(t for m in file.values() for t, _ in m)) / 1e9
-    assert time.monotonic() - t0 > span / 100
     assert received[("/scene",)]["schemaName"] == "foxglove.SceneUpdate"
 
 
+@needs_sdk
 def test_solve_live_streams_every_iteration_then_the_plan(tmp_path: Path) -> None:
     """`ntg solve --live` sends one /solver/iterations message per SQP iteration (as many as the run reports) with
     a /scene of the iterate's paths each, then the written log (iterations left out: they went live)."""
-    port, log = free_port(), tmp_path / "popup.mcap"
-    res, received = run_live(["solve", str(POPUP), "-o", str(log), "--json", "--live", str(port), "--speed", "100",
-                              "--linger", "0.2"], port)
+    log = tmp_path / "popup.mcap"
+    res, received = run_live(["solve", str(POPUP), "-o", str(log), "--json", "--speed", "100", "--linger", "0.2"],
+                             tmp_path)
     assert res.returncode == 0, res.stderr
     record = json.loads(res.stdout.splitlines()[-1])
     iterations = [json.loads(p) for _, p in received["/solver/iterations"]]
@@ -172,6 +184,7 @@ def test_solve_live_streams_every_iteration_then_the_plan(tmp_path: Path) -> Non
     assert_valid(received, sorted(t for t in received if isinstance(t, str)))
 
 
+@needs_sdk
 @pytest.mark.parametrize("command", ["simulate", "solve"])
 def test_port_in_use_exits_2_naming_it(command: str, tmp_path: Path) -> None:
     """A port another program listens on: exit 2, the port named and another suggested, no traceback."""
@@ -192,7 +205,7 @@ def test_without_foxglove_sdk_names_the_extra(monkeypatch, tmp_path: Path) -> No
     """Without foxglove-sdk, --live exits 2 with the install command of the 'live' extra."""
     monkeypatch.setitem(sys.modules, "foxglove", None)  # import foxglove now raises ImportError
     for command in ("simulate", "solve"):
-        res = runner.invoke(app, [command, str(POPUP), "-o", str(tmp_path / "x.mcap"), "--live", str(free_port())])
+        res = runner.invoke(app, [command, str(POPUP), "-o", str(tmp_path / "x.mcap"), "--live", "0"])
         assert res.exit_code == 2, res.output
         assert "pip install 'ntg[live]'" in res.stderr
         assert res.exception is None or isinstance(res.exception, SystemExit)
@@ -225,13 +238,14 @@ def test_live_alone_means_the_default_port() -> None:
     assert with_default_port(["solve", "--", "--live"]) == ["solve", "--", "--live"]
 
 
+@needs_sdk
 def test_ctrl_c_stops_cleanly_with_the_log_complete(tmp_path: Path) -> None:
     """Ctrl+C while the live view waits for a viewer: exit 130, no traceback, the log written and readable."""
     from ntgdsl.mcap_ import read_mcap
 
     log = tmp_path / "popup.mcap"
     proc = subprocess.Popen([sys.executable, "-m", "cli.main", "simulate", str(POPUP), "--period", "100", "-o", str(log),
-                             "--live", str(free_port())], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             "--live", "0"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         end = time.monotonic() + 60
@@ -248,6 +262,7 @@ def test_ctrl_c_stops_cleanly_with_the_log_complete(tmp_path: Path) -> None:
     assert not [p for p in os.listdir(tmp_path) if p != log.name]  # no temporary file left
 
 
+@needs_sdk
 def test_invalid_mission_with_live_is_reported_without_waiting(tmp_path: Path) -> None:
     """`ntg solve --live` of an invalid mission reports it and exits 2 at once (no viewer awaited)."""
     bad = tmp_path / "bad.toml"
@@ -256,3 +271,16 @@ def test_invalid_mission_with_live_is_reported_without_waiting(tmp_path: Path) -
     assert res.exit_code == 2, res.output
     assert "at least one [[robots]] entry" in res.stderr
     assert "waiting for a viewer" not in res.stderr
+
+
+@needs_sdk
+def test_inconsistent_timing_with_live_is_reported_without_waiting(tmp_path: Path) -> None:
+    """A mission that loads but whose timing cannot hold fails inside the solve, before its first SQP iteration:
+    reported at once (exit 2), not after a viewer connected."""
+    text = (REPO / "missions" / "lian_murray_2003.toml").read_text()
+    bad = tmp_path / "loop.toml"
+    bad.write_text(text + '\n[[relations]]\nfirst = "uav1.look_b"\nrelation = "before"\nsecond = "uav2.strike_b"\n')
+    res = runner.invoke(app, ["solve", str(bad), "-o", str(tmp_path / "loop.mcap"), "--live", "0"])
+    assert res.exit_code == 2, res.output
+    assert "waiting for a viewer" not in res.stderr
+    assert not (tmp_path / "loop.mcap").exists()

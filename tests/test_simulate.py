@@ -336,3 +336,28 @@ def test_noise_moves_the_robots_and_the_plans_follow(tmp_path):
     lines = [json.loads(x) for x in res.stdout.splitlines()]
     assert res.exit_code in (0, 1), res.output
     assert all(d["status"] == "converged" for d in lines[:-1] if d["kind"] == "replan")
+
+
+def test_ctrl_c_ends_a_simulation_with_130_and_no_file(tmp_path):
+    """Ctrl+C while the closed loop runs (no live view): exit 130, one 'interrupted' line and no traceback, and
+    neither the log nor a temporary file is left (the log is written only once the run is complete)."""
+    import signal
+    import time
+
+    out = tmp_path / "stdout.txt"
+    with out.open("w") as o:
+        proc = subprocess.Popen([sys.executable, "-m", "cli.main", "simulate", str(REPO / "missions" / "unicycle_patrol.toml"),
+                                 "--period", "0.1", "-o", str(tmp_path / "run.mcap")], cwd=REPO, stdout=o,
+                                stderr=subprocess.PIPE, text=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        end = time.monotonic() + 60
+        while out.read_text().count("period") < 2 and proc.poll() is None and time.monotonic() < end:
+            time.sleep(0.05)  # under way: two periodic re-solves done (of about 300)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted: simulation stopped" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["stdout.txt"]

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ntgdsl.mcap_.log_time import mission_time_ns, timestamp
-from ntgdsl.mcap_.messages import Channel, iteration_message, scene_message, tick_messages
+from ntgdsl.mcap_.messages import Channel, iteration_message, scene_message, solve_channels, tick_messages
 from ntgdsl.mcap_.writer import mission_attachment, solver_metadata, write_channels
 from ntgdsl.palette import robot_colors
 
@@ -44,10 +44,8 @@ if TYPE_CHECKING:
 def simulation_channels(mission: Any) -> list[Channel]:
     """The channels of a simulation's log, in order: ``/plan``, ``/replan``, ``/tf``, ``/scene``, ``/scene/robots``,
     ``/solver/iterations``, ``/log``, then ``/robots/<robot>/state`` for each robot."""
-    channels = [Channel("/plan", "ntg.Plan"), Channel("/replan", "ntg.Replan"), Channel("/tf", "foxglove.FrameTransforms"),
-                Channel("/scene", "foxglove.SceneUpdate"), Channel("/scene/robots", "foxglove.SceneUpdate"),
-                Channel("/solver/iterations", "ntg.SqpIteration"), Channel("/log", "foxglove.Log")]
-    return channels + [Channel(f"/robots/{r.name}/state", "ntg.RobotState") for r in mission.robots]
+    channels = solve_channels(mission)
+    return channels[:1] + [Channel("/replan", "ntg.Replan")] + channels[1:]
 
 
 def simulation_messages(sim: Simulation) -> tuple[list[Channel], list[tuple[int, int, dict[str, Any]]]]:
