@@ -84,11 +84,14 @@ def detour(a: np.ndarray, b: np.ndarray, zones: list[tuple[np.ndarray, float]], 
 
 
 def _paths(tr: Transcription) -> dict[int, list[np.ndarray]]:
-    """Initial polyline of every transit segment: around the keep-out zones, passing other robots on the right."""
-    paths = zone_paths(tr)
-    if tr.mission.mission.separation > 0 and len(tr.mission.robots) > 1:
-        paths = keep_right(tr, paths)
-    return paths
+    """Initial polyline of every transit segment: around the keep-out zones, passing other robots on the right
+    (made once per transcription, :attr:`Transcription.guess_paths`)."""
+    if tr.guess_paths is None:
+        paths = zone_paths(tr)
+        if tr.mission.mission.separation > 0 and len(tr.mission.robots) > 1:
+            paths = keep_right(tr, paths)
+        tr.guess_paths = paths
+    return tr.guess_paths
 
 
 def zone_paths(tr: Transcription) -> dict[int, list[np.ndarray]]:

@@ -163,6 +163,9 @@ class Transcription:
     elapsed: np.ndarray = field(default_factory=lambda: np.zeros(0))
     """Per segment, time it had already run before t = 0 [s] (a re-solve from mid-mission, :mod:`ntgdsl.replan`):
     the time cost is on the whole duration, ``alpha_T (elapsed + T)^2``; empty: none."""
+    guess_paths: dict[int, list[np.ndarray]] | None = None
+    """Transit polylines of the initial guess [m], per segment id (:mod:`ntgdsl.initial_guess`; kept once made:
+    the guess's durations and its coefficients both follow them)."""
 
     @property
     def length_scale(self) -> float:
