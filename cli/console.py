@@ -7,12 +7,13 @@ Every command module prints through these, so an error looks the same whichever 
 from __future__ import annotations
 
 import json
-import math
 from contextlib import contextmanager
 from typing import Any, Iterator
 
 from rich.console import Console
 from rich.text import Text
+
+from ntgdsl.json_safe import json_safe
 
 EXIT_OK, EXIT_NO_SOLUTION, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 """0 ok, 1 no solution found, 2 bad input or usage, 130 stopped by Ctrl+C."""
@@ -32,20 +33,9 @@ def error(message: object, console: Console | None = None) -> None:
         (console or err).print(Text.assemble(("error", "bold red"), ": ", line), highlight=False)
 
 
-def finite(obj: Any) -> Any:
-    """``obj`` with every non-finite float replaced by ``None`` (JSON has no inf or NaN), recursively."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [finite(v) for v in obj]
-    return obj
-
-
 def print_json(d: dict[str, Any]) -> None:
     """Print ``d`` as one line of strict JSON on standard output."""
-    out.print(json.dumps(finite(d), allow_nan=False), soft_wrap=True, highlight=False, markup=False)
+    out.print(json.dumps(json_safe(d), allow_nan=False), soft_wrap=True, highlight=False, markup=False)
 
 
 @contextmanager

@@ -13,11 +13,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 from ntgdsl.atomic_file import atomic_file
+from ntgdsl.json_safe import json_safe
 from ntgdsl.report.figures import plot_convergence, plot_runtime
 from ntgdsl.report.markdown_text import markdown
 from ntgdsl.report.metrics import QPBENCHMARK_SHIFT_S, SHIFT_MS, Summary, summarise
 from ntgdsl.report.provenance import environment
-from ntgdsl.report.run import CSV_COLUMNS, Run, mission_labels, plain
+from ntgdsl.report.run import CSV_COLUMNS, Run, mission_labels
 
 if TYPE_CHECKING:
     from ntgdsl.mission import Mission
@@ -26,16 +27,6 @@ if TYPE_CHECKING:
 def _write_text(path: Path, text: str) -> None:
     with atomic_file(path) as f:
         f.write(text.encode("utf-8"))
-
-
-def _json_safe(v: Any) -> Any:
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
-    return plain(v)
 
 
 def csv_text(runs: Sequence[Run]) -> str:
@@ -52,7 +43,7 @@ def csv_text(runs: Sequence[Run]) -> str:
 
 def json_text(runs: Sequence[Run], meta: dict[str, Any]) -> str:
     """``results.json``: ``{"meta": …, "runs": [one object per run, with its iteration history]}``; NaN as null."""
-    return json.dumps(_json_safe({"meta": meta, "runs": [r.to_dict() for r in runs]}), indent=1) + "\n"
+    return json.dumps(json_safe({"meta": meta, "runs": [r.to_dict() for r in runs]}), indent=1) + "\n"
 
 
 def slug(text: str) -> str:

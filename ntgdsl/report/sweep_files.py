@@ -12,7 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from ntgdsl.report.files import _json_safe, _write_text
+from ntgdsl.json_safe import json_safe
+from ntgdsl.report.files import _write_text
 from ntgdsl.report.formatting import first_line, number
 from ntgdsl.report.markdown_text import _md_escape
 from ntgdsl.report.sweep_figures import plot_cost_spread, plot_iterations, plot_slowest
@@ -136,7 +137,7 @@ def write_sweep_report(runs: Sequence[VariantRun], directory: Path, settings: di
     figures = {"iterations": "iterations.png", "cost": "cost.png", "slowest": "slowest.png"}
     csv_path, json_path, md_path = directory / "results.csv", directory / "results.json", directory / "report.md"
     _write_text(csv_path, sweep_csv(runs))
-    _write_text(json_path, json.dumps(_json_safe({"meta": meta, "variants": [r.to_dict() for r in runs]}),
+    _write_text(json_path, json.dumps(json_safe({"meta": meta, "variants": [r.to_dict() for r in runs]}),
                                       indent=1) + "\n")
     _write_text(md_path, sweep_markdown(runs, meta, figures))
     return SweepFiles(directory, md_path, csv_path, json_path, paths)
