@@ -294,7 +294,8 @@ def _conflicts(pos: np.ndarray, seg_at: np.ndarray, need: float, in_formation: s
 def _with_offset(path: list[np.ndarray], frac: float, offset: float,
                  zones: list[tuple[np.ndarray, float]]) -> list[np.ndarray]:
     """``path`` through one more point: the one at ``frac`` of its arc length moved ``offset`` [m] to the right
-    of the direction of travel there (the legs to and from it around the zones)."""
+    of the direction of travel there, between the polyline's points before and after it (a unicycle's
+    departure arc and the detours elsewhere stay), the two new legs around the zones."""
     p = _point_at(path, np.array([frac - 1e-3, frac, frac + 1e-3]))
     d = p[2] - p[0]
     n = np.hypot(*d)
@@ -303,8 +304,11 @@ def _with_offset(path: list[np.ndarray], frac: float, offset: float,
     via = p[1] + offset * np.array([d[1], -d[0]]) / n
     if any(np.hypot(*(via - c)) < r for c, r in zones):
         return path
-    a, b = np.asarray(path[0], dtype=float), np.asarray(path[-1], dtype=float)
-    return detour(a, via, zones)[:-1] + detour(via, b, zones)
+    P = [np.asarray(q, dtype=float) for q in path]
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(np.array(P), axis=0).T))])
+    i = int(np.clip(np.searchsorted(s / s[-1], frac, side="right"), 1, len(P) - 1))  # P[:i] come before it
+    head, tail = P[:i], P[i:]
+    return head[:-1] + detour(head[-1], via, zones)[:-1] + detour(via, tail[0], zones) + tail[1:]
 
 
 def _zones(m, safety_radius: float) -> list[tuple[np.ndarray, float]]:
