@@ -186,7 +186,7 @@ def check_speed(speed: float, name: str = "speed") -> float:
 
 
 def play_log(server: LiveServer, path: str | os.PathLike[str], speed: float = 1.0, skip: Iterable[str] = (),
-             sleep: Callable[[float], None] = time.sleep) -> int:
+             sleep: Callable[[float], None] = time.sleep, clock: Callable[[], float] = time.monotonic) -> int:
     """Send a written MCAP log's messages to the live view in log-time order, in real time scaled by ``speed``.
 
     Every channel of the log is advertised first (with the schema stored in the file); then message k is sent
@@ -202,6 +202,8 @@ def play_log(server: LiveServer, path: str | os.PathLike[str], speed: float = 1.
         Playback speed: 1 real time, 10 ten times faster [-].
     skip
         Topics not to send (e.g. ``/solver/iterations`` already streamed as the solve ran).
+    sleep, clock
+        How to wait [s] and read the time [s] (a test replaces both).
 
     Returns
     -------
@@ -225,8 +227,8 @@ def play_log(server: LiveServer, path: str | os.PathLike[str], speed: float = 1.
             if channel.topic in skip:
                 continue
             if start is None:
-                start = (time.monotonic(), message.log_time)
-            delay = start[0] + (message.log_time - start[1]) / 1e9 / speed - time.monotonic()
+                start = (clock(), message.log_time)
+            delay = start[0] + (message.log_time - start[1]) / 1e9 / speed - clock()
             if delay > 0:
                 sleep(delay)
             server.add_channel(channel.topic, schema.name, schema.data)

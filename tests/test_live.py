@@ -284,3 +284,44 @@ def test_inconsistent_timing_with_live_is_reported_without_waiting(tmp_path: Pat
     assert res.exit_code == 2, res.output
     assert "waiting for a viewer" not in res.stderr
     assert not (tmp_path / "loop.mcap").exists()
+
+
+def test_play_log_keeps_the_log_s_pace_at_speed(tmp_path: Path) -> None:
+    """play_log sends every message of a log in log-time order, the stored bytes, each when (its log time - the
+    first one's) / speed has passed on the clock (a fake clock that the fake sleep advances: no real waiting)."""
+    from ntgdsl import solve as solve_mission
+    from ntgdsl.live import play_log
+    from ntgdsl.mcap_ import write_mcap
+
+    log = write_mcap(solve_mission(_paper()), tmp_path / "paper.mcap", rate=2.0)
+    now = [100.0]
+    sent: list[tuple[float, str, int, bytes]] = []
+
+    class Server:  # what play_log needs of a LiveServer
+        def add_channel(self, topic: str, schema: str, data: bytes | None = None) -> None:
+            pass
+
+        def send(self, topic: str, log_time: int, message: bytes) -> None:
+            sent.append((now[0], topic, log_time, message))
+
+    def sleep(dt: float) -> None:
+        assert dt > 0
+        now[0] += dt
+
+    speed = 4.0
+    n = play_log(Server(), log, speed, skip=["/log"], sleep=sleep, clock=lambda: now[0])
+    file = [(t, p) for topic, msgs in stored(log).items() if topic != "/log" for t, p in msgs]
+    assert n == len(sent) == len(file)
+    assert sorted((t, p) for _, _, t, p in sent) == sorted(file)
+    assert [t for _, _, t, _ in sent] == sorted(t for _, _, t, _ in sent)  # in log-time order
+    t0, first = sent[0][0], sent[0][2]
+    for at, _, log_time, _ in sent:
+        assert at == pytest.approx(t0 + (log_time - first) / 1e9 / speed, abs=1e-9)
+    assert sent[-1][0] - t0 == pytest.approx((sent[-1][2] - first) / 1e9 / speed) and sent[-1][0] - t0 > 1.0
+
+
+def _paper():
+    """The paper mission."""
+    import ntgdsl
+
+    return ntgdsl.load_mission(REPO / "missions" / "lian_murray_2003.toml")
