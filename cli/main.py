@@ -12,7 +12,6 @@ import sys
 from pathlib import Path
 from typing import Any, Annotated, Optional
 
-import numpy as np
 import typer
 from rich.markup import escape
 from rich.table import Table
@@ -128,7 +127,8 @@ def show_qp(file: Annotated[Path, typer.Argument(help="Mission TOML file.")]) ->
     table.add_column("row kind")
     table.add_column("rows", justify="right")
     table.add_column("nnz", justify="right")
-    nnz = np.diff(qp.A.tocsr().indptr)
+    indptr = qp.A.tocsr().indptr
+    nnz = indptr[1:] - indptr[:-1]  # per row
     per = Counter()
     for k, c in zip(kinds, nnz):
         per[k] += int(c)
