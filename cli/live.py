@@ -1,7 +1,7 @@
 """``--live`` of ``ntg solve`` and ``ntg simulate``: the options, the server's start and errors, waiting for a
 viewer, playing the log and lingering (the library: :mod:`ntgdsl.live`).
 
-Ctrl+C stops the live view cleanly (exit 130); a log being written is finished or not written at all, as
+Ctrl+C stops the command and the live view cleanly (exit 130, :func:`cli.console.ctrl_c_exits` around it); a log being written is finished or not written at all, as
 without ``--live``, and playback only starts once the log is complete.
 """
 
@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated, Callable, Iterable, Iterator, Optio
 
 import typer
 
-from cli.console import EXIT_BAD_INPUT, ctrl_c_exits, err, error
+from cli.console import EXIT_BAD_INPUT, err, error
 from ntgdsl.live import DEFAULT_HOST, DEFAULT_PORT, check_speed  # standard library only: `ntg --help` stays fast
 
 if TYPE_CHECKING:
@@ -80,8 +80,8 @@ def check_live_options(live: int | None, speed: float | None, linger: float | No
 @contextmanager
 def live_view(port: int | None, host: str, channels: Iterable[Channel] = ()) -> Iterator[LiveServer | None]:
     """The live server on ``host``:``port`` advertising ``channels`` for the ``with`` block (None without
-    ``--live``); exits 2 when it cannot start (foxglove-sdk missing, port in use), 130 on Ctrl+C in the block, and
-    stops it in any case."""
+    ``--live``); exits 2 when it cannot start (foxglove-sdk missing, port in use), and stops it in any case (Ctrl+C
+    is the command's: :func:`cli.console.ctrl_c_exits`)."""
     if port is None:
         yield None
         return
@@ -95,8 +95,7 @@ def live_view(port: int | None, host: str, channels: Iterable[Channel] = ()) -> 
         raise typer.Exit(EXIT_BAD_INPUT) from None
     err.print(f"live view: {server.url}  ({CONNECT} {server.url})", highlight=False, markup=False)
     try:
-        with ctrl_c_exits("live view"):
-            yield server
+        yield server
     finally:
         server.close()
 

@@ -181,10 +181,10 @@ def solve(
         from ntgdsl.backends import known_backend_syntax
 
         if bad := known_backend_syntax(backend):
-            err.print(f"error: --backend: {bad}", highlight=False, markup=False)
+            error(f"--backend: {bad}")
             raise typer.Exit(EXIT_BAD_INPUT)
     if with_layout and no_log:
-        err.print("error: --layout is written next to the log; drop --no-log", highlight=False, markup=False)
+        error("--layout is written next to the log; drop --no-log")
         raise typer.Exit(EXIT_BAD_INPUT)
     speed, linger = check_live_options(live, speed, linger)
     channels = []
@@ -226,28 +226,27 @@ def solve(
 def _log_targets(files: list[Path], log_out: Path | None, rate: float) -> dict[Path, Path]:
     """The log file of each mission file; exits 2 on a bad --out or --rate."""
     if not (math.isfinite(rate) and rate > 0):
-        err.print(f"error: --rate must be a positive number [Hz], got {rate:g}", highlight=False, markup=False)
+        error(f"--rate must be a positive number [Hz], got {rate:g}")
         raise typer.Exit(EXIT_BAD_INPUT)
     if log_out is not None and log_out.suffix.lower() == ".mcap":
         if len(files) != 1:
-            err.print(f"error: --out {log_out} names one file but {len(files)} missions were given; "
-                      "pass a directory instead", highlight=False, markup=False)
+            error(f"--out {log_out} names one file but {len(files)} missions were given; "
+                  "pass a directory instead")
             raise typer.Exit(EXIT_BAD_INPUT)
         if log_out.is_dir():
-            err.print(f"error: --out {log_out} is a directory; a .mcap file was expected", highlight=False, markup=False)
+            error(f"--out {log_out} is a directory; a .mcap file was expected")
             raise typer.Exit(EXIT_BAD_INPUT)
         return {files[0]: log_out}
     directory = Path("logs") if log_out is None else log_out
     if directory.exists() and not directory.is_dir():
-        err.print(f"error: --out {directory} is a file; give a directory or a path ending in .mcap",
-                  highlight=False, markup=False)
+        error(f"--out {directory} is a file; give a directory or a path ending in .mcap")
         raise typer.Exit(EXIT_BAD_INPUT)
     targets: dict[Path, Path] = {}
     seen: dict[str, Path] = {}
     for f in files:
         if f.stem in seen and seen[f.stem] != f:
-            err.print(f"error: {f} and {seen[f.stem]} would both log to {directory / (f.stem + '.mcap')}; "
-                      "solve them separately with --out", highlight=False, markup=False)
+            error(f"{f} and {seen[f.stem]} would both log to {directory / (f.stem + '.mcap')}; "
+                  "solve them separately with --out")
             raise typer.Exit(EXIT_BAD_INPUT)
         seen[f.stem] = f
         targets[f] = directory / f"{f.stem}.mcap"
@@ -354,18 +353,17 @@ def plot(
         try:
             times = [float(x) for x in at.split(",") if x.strip()]
         except ValueError:
-            err.print(f"error: --at: expected comma-separated times [s], e.g. 17.45,26.5; got {at!r}",
-                      highlight=False, markup=False)
+            error(f"--at: expected comma-separated times [s], e.g. 17.45,26.5; got {at!r}")
             raise typer.Exit(EXIT_BAD_INPUT) from None
         if any(not math.isfinite(t) or t < 0 for t in times):
-            err.print(f"error: --at: times must be finite and >= 0 [s], got {at!r}", highlight=False, markup=False)
+            error(f"--at: times must be finite and >= 0 [s], got {at!r}")
             raise typer.Exit(EXIT_BAD_INPUT)
     suffix = file.suffix.lower()
     if suffix not in (".toml", ".mcap"):
-        err.print(f"error: {file}: expected a mission .toml or an MCAP log .mcap", highlight=False, markup=False)
+        error(f"{file}: expected a mission .toml or an MCAP log .mcap")
         raise typer.Exit(EXIT_BAD_INPUT)
     if output.suffix.lower() not in (".png", ".pdf", ".svg"):
-        err.print(f"error: --output {output}: expected a .png, .pdf or .svg file name", highlight=False, markup=False)
+        error(f"--output {output}: expected a .png, .pdf or .svg file name")
         raise typer.Exit(EXIT_BAD_INPUT)
     from ntgdsl import plot as plotting
 
@@ -389,7 +387,7 @@ def plot(
         error(e)
         raise typer.Exit(EXIT_BAD_INPUT) from None
     except OSError as e:
-        err.print(f"error: {output}: cannot write: {e.strerror or e}", highlight=False, markup=False)
+        error(f"{output}: cannot write: {e.strerror or e}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
     out.print(f"wrote {output}", highlight=False, markup=False)
     raise typer.Exit(code)

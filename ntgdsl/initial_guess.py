@@ -160,7 +160,7 @@ def keep_right(tr: Transcription, paths: dict[int, list[np.ndarray]]) -> dict[in
     sep = m.mission.separation
     need = 1.5 * sep
     in_formation = {(r, f.activity) for f in m.formations for r in f.robots}
-    movable = [g for g in paths if (tl.segments[g].robot, tl.segments[g].activity) not in in_formation]
+    movable = {g for g in paths if (tl.segments[g].robot, tl.segments[g].activity) not in in_formation}
     if not movable:
         return paths
     places = _places(tr)
@@ -177,7 +177,7 @@ def keep_right(tr: Transcription, paths: dict[int, list[np.ndarray]]) -> dict[in
     current = paths
     for _ in range(KEEP_RIGHT_ROUNDS):
         pos, seg_at = _positions(tr, current, places, start, T, times)
-        bad = {g: kg for g, kg in _conflicts(pos, seg_at, need, in_formation, tr).items() if g in movable}
+        bad = {g: kg for g, kg in _conflicts(tr, pos, seg_at, need).items() if g in movable}
         # conflicts at a transit's ends (a shared start or target) are the timing's: no offset mends them
         frac = {g: (times[k] - start[g]) / T[g] if T[g] > 0 else 0.5 for g, (k, _) in bad.items()}
         bad = {g: kg for g, kg in bad.items() if 0.1 <= frac[g] <= 0.9 or g in where}
@@ -192,7 +192,7 @@ def keep_right(tr: Transcription, paths: dict[int, list[np.ndarray]]) -> dict[in
                 continue
             if g not in where:
                 where[g], grew = (float(frac[g]), sep), True
-            elif gap > last.get(g, -np.inf) + 1e-3 * sep and 1.5 * where[g][1] <= 0.3 * _arc(paths[g]):
+            elif gap > last.get(g, -np.inf) + 1e-3 * sep and 1.5 * where[g][1] <= 0.3 * _arc(paths[g])[2]:
                 where[g], grew = (where[g][0], 1.5 * where[g][1]), True
             else:
                 frozen.add(g)
@@ -226,16 +226,17 @@ def _segment_starts(tr: Transcription, T: np.ndarray) -> np.ndarray:
     return start
 
 
-def _arc(path: list[np.ndarray]) -> float:
-    """Length [m] of a polyline."""
-    return float(np.hypot(*np.diff(np.array(path, dtype=float), axis=0).T).sum())
+def _arc(path: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, float]:
+    """A polyline's points (N, 2) [m], the fraction of its arc length at each (0 … 1; evenly spaced for a
+    polyline of length 0) and its length [m]."""
+    P = np.array(path, dtype=float)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    return P, (s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(P))), float(s[-1])
 
 
 def _point_at(path: list[np.ndarray], frac: np.ndarray) -> np.ndarray:
     """Points [m] at fractions of a polyline's arc length (constant speed along it)."""
-    P = np.array(path, dtype=float)
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
-    s = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(P))
+    P, s, _ = _arc(path)
     return np.stack([np.interp(frac, s, P[:, 0]), np.interp(frac, s, P[:, 1])], axis=-1)
 
 
@@ -261,14 +262,10 @@ def _positions(tr: Transcription, paths: dict[int, list[np.ndarray]], places, st
     return pos, seg_at
 
 
-def _conflicts(pos: np.ndarray, seg_at: np.ndarray, need: float, in_formation: set,
-               tr: Transcription) -> dict[int, tuple[int, float]]:
-    """Transit segments whose robot comes within ``need`` [m] of another robot (not a fellow member of a
-    formation), each with the sample index of its closest approach and the distance [m] there."""
+def _conflicts(tr: Transcription, pos: np.ndarray, seg_at: np.ndarray, need: float) -> dict[int, tuple[int, float]]:
+    """Jammed transit segments (see :func:`keep_right`; fellow members of a formation do not count), each with the
+    sample index of its robot's closest approach and the distance [m] there."""
     names = [r.name for r in tr.mission.robots]
-    shared = {(i, j) for i in range(len(names)) for j in range(len(names))
-              if i != j and any((names[i], a) in in_formation and (names[j], a) in in_formation
-                                for _, a in in_formation)}
     d = np.linalg.norm(pos[:, None, :, :] - pos[None, :, :, :], axis=-1)  # (R, R, K)
     # only robots that come at each other (headings more than 90 degrees apart): passing on the right
     # mends those; robots crossing at an angle or following each other are the timing's to part
@@ -276,8 +273,9 @@ def _conflicts(pos: np.ndarray, seg_at: np.ndarray, need: float, in_formation: s
     u = vel / np.maximum(np.linalg.norm(vel, axis=-1, keepdims=True), 1e-12)
     d[np.einsum("ikc,jkc->ijk", u, u) >= 0.0] = np.inf
     d[np.arange(len(names)), np.arange(len(names))] = np.inf
-    for i, j in shared:
-        d[i, j] = np.inf
+    for f in tr.mission.formations:
+        members = [names.index(r) for r in f.robots]
+        d[np.ix_(members, members)] = np.inf
     gap = d.min(axis=1)  # (R, K): distance to the nearest other robot
     crowd = (d < need).sum(axis=1)  # (R, K): robots that near
     gap = np.where(crowd >= JAM, gap, np.inf)
@@ -304,10 +302,9 @@ def _with_offset(path: list[np.ndarray], frac: float, offset: float,
     via = p[1] + offset * np.array([d[1], -d[0]]) / n
     if any(np.hypot(*(via - c)) < r for c, r in zones):
         return path
-    P = [np.asarray(q, dtype=float) for q in path]
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(np.array(P), axis=0).T))])
-    i = int(np.clip(np.searchsorted(s / s[-1], frac, side="right"), 1, len(P) - 1))  # P[:i] come before it
-    head, tail = P[:i], P[i:]
+    P, s, _ = _arc(path)
+    i = int(np.clip(np.searchsorted(s, frac, side="right"), 1, len(P) - 1))  # P[:i] come before it
+    head, tail = list(P[:i]), list(P[i:])
     return head[:-1] + detour(head[-1], via, zones)[:-1] + detour(via, tail[0], zones) + tail[1:]
 
 
@@ -370,10 +367,7 @@ def initial_guess(tr: Transcription) -> np.ndarray:
                 v[c.y] = ay + (by - ay) * gr
                 continue
             # transit: control points on the polyline, at Greville abscissae of its arc length
-            P = np.array(paths[g])
-            seg = np.hypot(*np.diff(P, axis=0).T)
-            s = np.concatenate([[0.0], np.cumsum(seg)])
-            s = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(P))
+            P, s, _ = _arc(paths[g])
             v[c.x] = np.interp(gr, s, P[:, 0])
             v[c.y] = np.interp(gr, s, P[:, 1])
     return v

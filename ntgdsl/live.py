@@ -179,9 +179,9 @@ def _listener(foxglove: Any, subscribed: threading.Event) -> Any:
 
 def check_speed(speed: float, name: str = "speed") -> float:
     """``speed`` as a float, or ValueError (naming it ``name``) when it is not a positive finite number."""
-    if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
-        raise ValueError(f"{name} must be a number > 0 (1 = real time), got {speed:g}" if isinstance(speed, (int, float))
-                         else f"{name} must be a number > 0 (1 = real time), got {speed!r}")
+    number = isinstance(speed, (int, float))
+    if not (number and math.isfinite(speed) and speed > 0):
+        raise ValueError(f"{name} must be a number > 0 (1 = real time), got {f'{speed:g}' if number else repr(speed)}")
     return float(speed)
 
 
@@ -248,12 +248,14 @@ def iteration_view(server: LiveServer) -> Callable[[Iteration, Solution], None]:
     server.add_channel("/solver/iterations", "ntg.SqpIteration")
     server.add_channel("/scene", "foxglove.SceneUpdate")
     count = 0
+    colors: dict[str, str] = {}  # the log's robot colours, once the first plan names the robots
 
     def send(it: Iteration, plan: Solution) -> None:
         nonlocal count
         ns, msg = iteration_message(count, it)
         server.send("/solver/iterations", ns, msg)
-        colors = robot_colors([r.name for r in plan.mission.robots])
+        if not colors:
+            colors.update(robot_colors([r.name for r in plan.mission.robots]))
         server.send("/scene", ns, scene_message(plan.mission, plan, colors, ns))
         count += 1
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 from typing import Any
 
@@ -196,6 +197,7 @@ def schemas() -> dict[str, dict[str, Any]]:
     return out
 
 
+@functools.lru_cache(maxsize=None)
 def schema_data(name: str) -> bytes:
     """The schema ``name`` as stored in a log and advertised on the live view: its JSON text."""
     return json.dumps(schemas()[name]).encode()
