@@ -38,6 +38,7 @@ import scipy.sparse as sp
 
 from ntgdsl.bspline import SplineBasis, spline_basis
 from ntgdsl.dynamics import MODELS, LinearRows, SegmentColumns
+from ntgdsl.hessian_pattern import HessianPattern, build_hessian_pattern, effort_pattern
 from ntgdsl.mission import Mission
 from ntgdsl.temporal import TemporalNetwork, check_temporal
 from ntgdsl.timeline import Timeline
@@ -216,57 +217,22 @@ class Transcription:
             f += self._user_cost.value(v)
             grad += self._user_cost.gradient(v)
         # per segment block over [cx, cy, T]: [[2G/T, 0, -2Gcx/T^2], [0, 2G/T, -2Gcy/T^2], [., ., 2aT + 2q/T^3]]
-        H = self._hess_pattern()
-        vals = np.zeros(H.nnz)
-        vals[self._h_cc] = (2 * au * G[self._h_pq[0], self._h_pq[1]] / T[self._h_cc_g])
-        vals[self._h_cT] = -2 * au * GC.reshape(L.n_segments, 2 * p)[self._h_cT_g, self._h_cT_i] / T[self._h_cT_g] ** 2
-        vals[self._h_TT] = 2 * aT + 2 * au * quad / T**3
-        if self._user_cost is not None:
-            vals[self._h_user] += self._h_user_val  # the user's P on the same fixed pattern
-        H.data = vals
+        hp = self._hess_pattern()
+        vals = np.zeros(hp.H.nnz)
+        vals[hp.cc] = (2 * au * G[hp.pq[0], hp.pq[1]] / T[hp.cc_g])
+        vals[hp.cT] = -2 * au * GC.reshape(L.n_segments, 2 * p)[hp.cT_g, hp.cT_i] / T[hp.cT_g] ** 2
+        vals[hp.TT] = 2 * aT + 2 * au * quad / T**3
+        if hp.user_val is not None:
+            vals[hp.user] += hp.user_val  # the user's P on the same fixed pattern
+        H = sp.csc_matrix((vals, hp.H.indices.copy(), hp.H.indptr.copy()), shape=hp.H.shape)
         return f, grad, H
 
-    def _hess_pattern(self) -> sp.csc_matrix:
-        if hasattr(self, "_H"):
-            return self._H.copy()
-        L, p = self.layout, self.basis.n_coefficients
-        rows, cols, tag, g_of, a_i, b_i = [], [], [], [], [], []
-        iu = np.triu_indices(p)
-        for g in range(L.n_segments):
-            c = L.cols(g)
-            for ax in (c.x, c.y):
-                rows.append(ax[iu[0]]); cols.append(ax[iu[1]]); tag.append(np.zeros(len(iu[0]), int))
-                g_of.append(np.full(len(iu[0]), g)); a_i.append(iu[0]); b_i.append(iu[1])
-            cc = np.concatenate([c.x, c.y])
-            rows.append(cc); cols.append(np.full(2 * p, c.T)); tag.append(np.ones(2 * p, int))
-            g_of.append(np.full(2 * p, g)); a_i.append(np.arange(2 * p)); b_i.append(np.zeros(2 * p, int))
-            rows.append(np.array([c.T])); cols.append(np.array([c.T])); tag.append(np.array([2]))
-            g_of.append(np.array([g])); a_i.append(np.array([0])); b_i.append(np.array([0]))
-        if self._user_cost is not None:  # the upper triangle of the user's P (tag 3), merged into the pattern
-            U = self._user_cost.upper
-            rows.append(U.row); cols.append(U.col); tag.append(np.full(U.nnz, 3))
-            g_of.append(np.zeros(U.nnz, int)); a_i.append(np.zeros(U.nnz, int)); b_i.append(np.zeros(U.nnz, int))
-            self._h_user_val = U.data
-        r, cl, tg = np.concatenate(rows), np.concatenate(cols), np.concatenate(tag)
-        gg, ai, bi = np.concatenate(g_of), np.concatenate(a_i), np.concatenate(b_i)
-        # each entry's position in the data of the CSC pattern (sorted by column, then row), remembering its
-        # meaning; an entry of the user's P may share its position with one of the effort and time terms
-        keys = cl.astype(np.int64) * L.n + r
-        uniq, pos = np.unique(keys, return_inverse=True)
-        H = sp.csc_matrix((np.zeros(len(uniq)), (uniq % L.n, uniq // L.n)), shape=(L.n, L.n))
-        H.sort_indices()
-        assert H.nnz == len(uniq)
-        cc, cT, TT = np.flatnonzero(tg == 0), np.flatnonzero(tg == 1), np.flatnonzero(tg == 2)
-        self._h_cc = pos[cc]
-        self._h_pq = (ai[cc], bi[cc])
-        self._h_cc_g = gg[cc]
-        self._h_cT = pos[cT]
-        self._h_cT_g, self._h_cT_i = gg[cT], ai[cT]
-        self._h_TT = pos[TT]
-        self._h_user = pos[tg == 3]
-        assert np.all(np.diff(gg[TT]) > 0)
-        self._H = H
-        return H.copy()
+    def _hess_pattern(self) -> HessianPattern:
+        if not hasattr(self, "_H"):
+            L, p = self.layout, self.basis.n_coefficients
+            self._H = (effort_pattern(L.n_segments, p) if self._user_cost is None
+                       else build_hessian_pattern(L.n_segments, p, self._user_cost.upper))
+        return self._H
 
     # ------------------------------------------------------------------ evaluation
     def positions(self, v: np.ndarray, robot_index: int, t: np.ndarray) -> dict[str, np.ndarray]:
