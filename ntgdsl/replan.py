@@ -27,7 +27,7 @@ from ntgdsl.replanned import AnySolution, PlanPiece, ReplannedSolution, joined, 
 from ntgdsl.solution import RobotPlan, SegmentPlan, Solution
 from ntgdsl.solve import solve
 from ntgdsl.sqp import Iteration, SqpResult, Status
-from ntgdsl.start_state import RobotState
+from ntgdsl.start_state import RobotState, plan_state
 
 log = logging.getLogger(__name__)
 
@@ -90,8 +90,10 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
         result = SqpResult(Status.CONVERGED, np.zeros(0), 0.0, 0.0, [], [], label, 0.0,
                            message=f"nothing left to plan: every robot has finished by t = {at:.2f} s")
     else:
+        radius = near_radius(plan_mission, mission, dict(states or {}), pieces, at) if warm else None
         future = solve(rem.mission, backend, on_iteration, network=rem.network, elapsed=rem.elapsed,
-                       v0=rem.v0 if warm else None, reference_durations=rem.reference if warm else None)
+                       v0=rem.v0 if warm else None, reference_durations=rem.reference if warm else None,
+                       first_radius=radius)
         result = future.result
     seg_out, pieces_out = stitch(mission, rem, future, at)
     notes = change.dropped + rem.notes
@@ -102,6 +104,40 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
     log.info("%s: re-solved at t = %.2f s (%s): %s, %d iterations, %.1f ms", mission.name, at,
              "warm" if warm else "cold", result.status.value, result.iterations, 1e3 * out.solve_time)
     return out
+
+
+NEAR = 0.05
+"""Fraction of the mission's trust radius a warm re-solve with nothing changed starts from (:func:`near_radius`)."""
+
+
+def near_radius(plan_mission: Mission, mission: Mission, states: Mapping[str, RobotState],
+                pieces: Mapping[str, list[PlanPiece]], at: float) -> float | None:
+    """First trust radius [m] of a warm re-solve whose world has not changed, or None (the mission's own).
+
+    With the same mission and the robots where the plan has them, the warm start is the old optimum, a step
+    of millimetres from the new one (the cut segment re-parameterized): a small trust box leaves out the
+    rows no such step can reach (paper mission: 1 461 rows in the first QP with the mission's 20 m, 649 with
+    1 m). The radius is :data:`NEAR` of the mission's, plus 4 times the largest distance between a measured
+    position and the plan's; a held-up robot, or a measured velocity or heading of a robot whose model has
+    one that differs from the plan's, keeps the mission's radius (timing and turns may have to move far).
+    """
+    if mission != plan_mission:
+        return None
+    default = mission.solver_scales.trust_radius
+    off = 0.0
+    robots = {r.name: r for r in mission.robots}
+    for name, state in states.items():
+        if state.hold > 0.0:
+            return None
+        plan = plan_state(plan_mission, list(pieces[name]), at)
+        off = max(off, math.hypot(state.position[0] - plan.position[0], state.position[1] - plan.position[1]))
+        if robots[name].dynamics != "single_integrator" and (
+                math.hypot(state.velocity[0] - plan.velocity[0], state.velocity[1] - plan.velocity[1]) > 1e-6
+                or (state.heading is not None and (plan.heading is None
+                                                   or abs(math.remainder(state.heading - plan.heading, math.tau)) > 1e-6))):
+            return None
+    radius = NEAR * default + 4.0 * off
+    return radius if radius < default else None
 
 
 def _references(rem: Remaining, future: Solution | None) -> dict[str, dict[str, tuple[float, float]]]:

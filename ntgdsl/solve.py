@@ -27,7 +27,8 @@ def solve(mission: Mission, backend: str | None = None,
           on_iteration: Callable[[Iteration], None] | None = None, user: UserTerms | None = None, *,
           v0: np.ndarray | None = None, network: TemporalNetwork | None = None, elapsed: np.ndarray | None = None,
           reference_durations: np.ndarray | None = None,
-          on_iterate: Callable[[Iteration, Solution], None] | None = None) -> Solution:
+          on_iterate: Callable[[Iteration, Solution], None] | None = None,
+          first_radius: float | None = None) -> Solution:
     """Plan a validated mission.
 
     A mission with disjunctive relations (``relation = ["before", "after"]``) is planned by
@@ -62,6 +63,9 @@ def solve(mission: Mission, backend: str | None = None,
         whose ``result`` holds the iterate's variables, cost and violation; its status is meaningless until
         the end), e.g. to draw the paths converging on a live view. With disjunctive relations, for every
         node's SQP.
+    first_radius
+        Trust radius of the first QP [m] (:attr:`ntgdsl.sqp.Sqp.first_radius`) for a warm start ``v0`` known
+        to be close to the solution; default the mission's trust radius. Not for disjunctive missions.
 
     Raises
     ------
@@ -81,6 +85,7 @@ def solve(mission: Mission, backend: str | None = None,
     network = network or check_temporal(mission)
     tr = transcribe(mission, network, user, elapsed=elapsed, reference_durations=reference_durations)
     sqp = Sqp(tr, qp)
+    sqp.first_radius = first_radius
     def both(it: Iteration) -> None:
         if on_iteration is not None:
             on_iteration(it)

@@ -142,7 +142,10 @@ class Sqp:
         # settings that are lengths follow the mission's length scale unless the mission gives them
         scales = tr.mission.solver_scales
         self.trust_radius = scales.trust_radius
-        """Initial trust radius [m]."""
+        """The trust radius [m] the SQP starts from, and the scale of its cap (4 x) and floor."""
+        self.first_radius: float | None = None
+        """Trust radius [m] of the first QP when it should differ from :attr:`trust_radius` (a warm start known
+        to be close to the solution: :func:`ntgdsl.replan.replan` with nothing changed); None: the same."""
         self.penalty = scales.penalty
         """Initial l1 penalty weight [cost/m]."""
         self.feasibility_tolerance = scales.feasibility_tolerance
@@ -220,7 +223,7 @@ class Sqp:
             if on_iteration is not None:
                 on_iteration(it)
 
-        mu, radius = self.penalty, self.trust_radius
+        mu, radius = self.penalty, self.first_radius or self.trust_radius
         mu_max = self.mu_max * self.penalty
         self.timing = 1.0
         try:

@@ -325,3 +325,39 @@ def test_models_with_a_state_start_as_the_plan_has_them(name, at):
             assert after[robot]["heading"][0] == pytest.approx(before[robot]["heading"][0], abs=1e-6)
         else:
             assert v1 == pytest.approx(v0, abs=1e-6)
+
+
+def test_a_resolve_with_nothing_changed_starts_from_a_small_trust_box(paper):
+    """Same world, robots on their plan: the first trust radius is NEAR of the mission's, grown by 4x a
+    measured offset; a changed world, a held robot or a moved double integrator's velocity keep the mission's."""
+    from ntgdsl.replan import NEAR, near_radius
+
+    m = paper.mission
+    pieces = dict(zip([r.name for r in m.robots], plan_pieces(paper)))
+    default = m.solver_scales.trust_radius
+    p = paper.sample(np.array([8.0]))["uav3"]
+    here = (float(p["x"][0]), float(p["y"][0]))
+    assert near_radius(m, m.model_copy(), {}, pieces, 8.0) == pytest.approx(NEAR * default)
+    assert near_radius(m, m, {"uav3": RobotState(here)}, pieces, 8.0) == pytest.approx(NEAR * default, abs=1e-6)
+    off = RobotState((here[0] + 0.3, here[1] - 0.4))
+    assert near_radius(m, m, {"uav3": off}, pieces, 8.0) == pytest.approx(NEAR * default + 2.0, abs=1e-6)
+    assert near_radius(m, m, {"uav3": RobotState((here[0] + default, here[1]))}, pieces, 8.0) is None
+    assert near_radius(m, m.model_copy(update={"zones": [POPUP]}), {}, pieces, 8.0) is None
+    assert near_radius(m, m, {"uav3": RobotState(here, hold=1.0)}, pieces, 8.0) is None
+    # the re-solve from the offset state (small box) still lands where the robot is and verifies
+    r = ntgdsl.replan(paper, 8.0, states={"uav3": off})
+    assert r.converged and verify(r.future).ok, str(verify(r.future))
+    s = r.sample(np.array([8.0 + 1e-9]))["uav3"]
+    assert (s["x"][0], s["y"][0]) == pytest.approx(off.position, abs=1e-6)
+
+
+def test_a_double_integrator_off_its_planned_velocity_keeps_the_missions_trust_radius():
+    from ntgdsl.replan import near_radius
+
+    sol = ntgdsl.solve(ntgdsl.load_mission(REPO / "missions" / "lian_murray_2003_double_integrator.toml"))
+    m = sol.mission
+    pieces = dict(zip([r.name for r in m.robots], plan_pieces(sol)))
+    s = sol.sample(np.array([9.5]))["uav1"]
+    pos, vel = (float(s["x"][0]), float(s["y"][0])), (float(s["vx"][0]), float(s["vy"][0]))
+    assert near_radius(m, m, {"uav1": RobotState(pos, vel)}, pieces, 9.5) is not None
+    assert near_radius(m, m, {"uav1": RobotState(pos, (vel[0] + 0.5, vel[1]))}, pieces, 9.5) is None
