@@ -116,6 +116,8 @@ class QPModel:
         self.row_penalty = np.zeros(0)
         """The l1 weight of every nonlinear row id in the last QP built."""
         self.bound_rows, self._xl, self._xu = variable_bounds(tr.A, tr.lower, tr.upper)
+        self.bounds_contradict = bool(np.any(self._xl > self._xu + 1e-9 * (1.0 + np.abs(self._xu))))
+        """Whether two single-variable rows of one variable admit no value (a QP then holds one of them)."""
         H = tr.cost_derivatives(np.ones(L.n))[2]
         # position of every diagonal entry in the data of the (fixed-pattern, sorted) upper-triangle Hessian
         self._diag = H.indptr[1:] - 1

@@ -1,8 +1,9 @@
 r"""Trust-region sequential convex programming (SQP with an l1 penalty).
 
 At iterate v, with the penalty weight mu and trust radius Delta, one QP in the step and slacks
-(:mod:`ntgdsl.qp_model`). Linear rows are exact and hard: the start is projected onto them once and
-every step keeps them. Slacks make every QP feasible.
+(:mod:`ntgdsl.qp_model`). Linear rows are exact and hard: the first step puts the start on them (a start
+they are out of reach of is projected onto them first) and every step keeps them. Slacks make every
+nonlinear row feasible.
 
 A term's model may depend on the trust region (:class:`~ntgdsl.terms.base.StepBox`): the
 separation rows carry a *timing allowance* (how far another robot may move when the two samples'
@@ -226,12 +227,19 @@ class Sqp:
         mu, radius = self.penalty, self.first_radius or self.trust_radius
         mu_max = self.mu_max * self.penalty
         self.timing = 1.0
-        try:
-            v = self.project(v0)
-        except _LinearInfeasible as e:
-            return self._finish(Status.INFEASIBLE, v0, mu, history, t_start, str(e))
-        except BackendError as e:
-            return self._finish(Status.BACKEND_ERROR, v0, mu, history, t_start, str(e))
+        # no projection of the start onto the linear rows first: the first QP's hard rows put it there, at the
+        # best point of its box instead of the nearest one (unicycle_patrol: 27 -> 13 iterations, same optimum;
+        # one QP less for a warm start mended around a new zone); only a start whose rows the box cannot reach
+        # is projected, as the QP then says (and there a mission whose linear rows contradict each other is told)
+        v = np.asarray(v0, dtype=float)
+        projected = False
+        if self.model.bounds_contradict:  # the QP's bounds would hide it: let the projection tell
+            try:
+                v, projected = self.project(v0), True
+            except _LinearInfeasible as e:
+                return self._finish(Status.INFEASIBLE, v0, mu, history, t_start, str(e))
+            except BackendError as e:
+                return self._finish(Status.BACKEND_ERROR, v0, mu, history, t_start, str(e))
         phi, J, V, vals = self.merit(v, mu)
         x_prev = None
         build_t = qp_t = 0.0
@@ -264,10 +272,21 @@ class Sqp:
                 if fails >= 3:
                     return self._finish(Status.BACKEND_ERROR, v, mu, history, t_start,
                                         f"QP backend returned '{res.status.value}' three times in a row", build_t, qp_t, qp_iters)
-                if res.status is QPStatus.INFEASIBLE and self.tr.linear_violation(v) > 0.0:
-                    # with slacks only the hard linear rows can contradict the box: v misses them (an inexact
-                    # earlier QP) by more than a step in the box can mend; put v back on them instead
-                    v = self._restore(v)
+                off_rows = self.tr.linear_violation(v) > 0.0
+                if off_rows and (res.status is QPStatus.INFEASIBLE or not projected):
+                    # with slacks only the hard linear rows can contradict the box: v misses them (the start, or an
+                    # inexact earlier QP) by more than a step in the box can mend; put v on them instead (a start
+                    # whatever the backend said: not every backend tells an infeasible QP as such)
+                    if not projected:
+                        try:
+                            v = self.project(v)
+                        except _LinearInfeasible as e:
+                            return self._finish(Status.INFEASIBLE, v, mu, history, t_start, str(e), build_t, qp_t, qp_iters)
+                        except BackendError as e:
+                            return self._finish(Status.BACKEND_ERROR, v, mu, history, t_start, str(e), build_t, qp_t, qp_iters)
+                        projected = True
+                    else:
+                        v = self._restore(v)
                     phi, J, V, vals = self.merit(v, mu)
                 else:
                     radius *= 0.5

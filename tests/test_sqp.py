@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 import ntgdsl
 from cli.main import app
 from ntgdsl.initial_guess import initial_guess
+from ntgdsl.qp import QPStatus
 from ntgdsl.sqp import Sqp
 
 MISSIONS = sorted((Path(__file__).resolve().parent.parent / "missions").glob("*.toml"))
@@ -300,3 +301,55 @@ def test_inexact_steps_never_make_a_qp_infeasible() -> None:
     assert not [it for it in result.history if it.qp_status == "primal infeasible"]
     assert result.status.value == "converged", result.message
     assert verify(ntgdsl.Solution(mission, tr, result, 0.0)).ok
+
+
+MISSION_DIR = Path(__file__).resolve().parent.parent / "missions"
+
+
+def _solve_from_guess(name: str, first_radius: float | None = None):
+    from ntgdsl.backends import make_backend
+
+    tr = ntgdsl.transcribe(ntgdsl.load_mission(MISSION_DIR / f"{name}.toml"))
+    sqp = Sqp(tr, make_backend("piqp"))
+    sqp.first_radius = first_radius
+    seen = []
+    res = sqp.solve(initial_guess(tr), lambda it: seen.append((it, tr.linear_violation(sqp.iterate))))
+    return tr, res, seen
+
+
+def test_the_first_step_puts_a_start_off_its_linear_rows_on_them() -> None:
+    """The unicycle mission's initial guess misses its linear rows (heading, speed) by 32 m: the SQP starts
+    there, and the first accepted step lands on them (to the QP's accuracy), at a converged, verified plan."""
+    tr, res, seen = _solve_from_guess("unicycle_patrol")
+    assert tr.linear_violation(initial_guess(tr)) > 1.0
+    first = next(lin for it, lin in seen if it.accepted)
+    assert first <= 1e-6
+    assert res.status.value == "converged" and res.violation <= 1e-6
+
+
+def test_a_start_whose_linear_rows_the_box_cannot_reach_is_projected_first() -> None:
+    """With a first trust box of 1 mm the double integrator's guess (103 m off its linear rows) makes the first
+    QP infeasible: the start is projected onto them and the SQP goes on to the same optimum."""
+    _, ref, _ = _solve_from_guess("lian_murray_2003_double_integrator")
+    tr, res, seen = _solve_from_guess("lian_murray_2003_double_integrator", first_radius=1e-3)
+    assert seen[0][0].qp_status == QPStatus.INFEASIBLE.value and not seen[0][0].accepted
+    assert seen[1][0].qp_status == QPStatus.SOLVED.value and seen[1][1] <= 1e-6  # from the projected start on
+    assert res.status.value == "converged"
+    assert res.cost == pytest.approx(ref.cost, rel=1e-6)
+
+
+def test_linear_rows_that_contradict_each_other_end_infeasible_and_say_so() -> None:
+    """A row no point can meet (x + y of a start control point >= 1 km while the start pins both at the start)
+    ends the solve as infeasible with the linear rows named, after one QP."""
+    import scipy.sparse as sp
+    from ntgdsl.backends import make_backend
+
+    tr = ntgdsl.transcribe(ntgdsl.load_mission(MISSION_DIR / "single_robot_threats.toml"))
+    c = tr.layout.cols(0)
+    row = sp.csr_matrix((np.ones(2), ([0, 0], [c.x[0], c.y[0]])), shape=(1, tr.layout.n))
+    tr.A = sp.vstack([tr.A, row]).tocsr()
+    tr.lower, tr.upper = np.r_[tr.lower, 1000.0], np.r_[tr.upper, np.inf]
+    res = Sqp(tr, make_backend("piqp")).solve(initial_guess(tr))
+    assert res.status.value == "infeasible"
+    assert "the linear constraints cannot all hold together" in res.message
+    assert res.iterations == 1
