@@ -231,15 +231,22 @@ class Sqp:
         # best point of its box instead of the nearest one (unicycle_patrol: 27 -> 13 iterations, same optimum;
         # one QP less for a warm start mended around a new zone); only a start whose rows the box cannot reach
         # is projected, as the QP then says (and there a mission whose linear rows contradict each other is told)
+        def onto_rows(at: np.ndarray) -> tuple[np.ndarray, tuple[Status, str] | None]:
+            """``at`` projected onto the linear rows, or ``at`` and why that failed."""
+            try:
+                return self.project(at), None
+            except _LinearInfeasible as e:
+                return at, (Status.INFEASIBLE, str(e))
+            except BackendError as e:
+                return at, (Status.BACKEND_ERROR, str(e))
+
         v = np.asarray(v0, dtype=float)
         projected = False
         if self.model.bounds_contradict:  # the QP's bounds would hide it: let the projection tell
-            try:
-                v, projected = self.project(v0), True
-            except _LinearInfeasible as e:
-                return self._finish(Status.INFEASIBLE, v0, mu, history, t_start, str(e))
-            except BackendError as e:
-                return self._finish(Status.BACKEND_ERROR, v0, mu, history, t_start, str(e))
+            v, failed = onto_rows(v)
+            if failed:
+                return self._finish(failed[0], v, mu, history, t_start, failed[1])
+            projected = True
         phi, J, V, vals = self.merit(v, mu)
         x_prev = None
         build_t = qp_t = 0.0
@@ -278,12 +285,9 @@ class Sqp:
                     # inexact earlier QP) by more than a step in the box can mend; put v on them instead (a start
                     # whatever the backend said: not every backend tells an infeasible QP as such)
                     if not projected:
-                        try:
-                            v = self.project(v)
-                        except _LinearInfeasible as e:
-                            return self._finish(Status.INFEASIBLE, v, mu, history, t_start, str(e), build_t, qp_t, qp_iters)
-                        except BackendError as e:
-                            return self._finish(Status.BACKEND_ERROR, v, mu, history, t_start, str(e), build_t, qp_t, qp_iters)
+                        v, failed = onto_rows(v)
+                        if failed:
+                            return self._finish(failed[0], v, mu, history, t_start, failed[1], build_t, qp_t, qp_iters)
                         projected = True
                     else:
                         v = self._restore(v)
