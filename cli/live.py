@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from ntgdsl.live import LiveServer
     from ntgdsl.mcap_.messages import Channel
     from ntgdsl.solution import Solution
-    from ntgdsl.sqp import Iteration
+    from ntgdsl.sqp_result import Iteration
 
 __all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "check_live_options", "live_view", "play", "wait_for_viewer",
            "waits_for_a_viewer", "with_default_port"]

@@ -34,8 +34,8 @@ _EXPORTS: dict[str, str] = {
     "Solution": "ntgdsl.solution",
     "SplineBasis": "ntgdsl.bspline",
     "Sqp": "ntgdsl.sqp",
-    "SqpResult": "ntgdsl.sqp",
-    "Status": "ntgdsl.sqp",
+    "SqpResult": "ntgdsl.sqp_result",
+    "Status": "ntgdsl.sqp_result",
     "TemporalInconsistency": "ntgdsl.errors",
     "TemporalNetwork": "ntgdsl.temporal",
     "Transcription": "ntgdsl.transcription",
@@ -93,6 +93,7 @@ if TYPE_CHECKING:
     from ntgdsl.mission import Mission, load_mission, loads_mission, validate_mission
     from ntgdsl.solution import Solution
     from ntgdsl.solve import solve
-    from ntgdsl.sqp import Sqp, SqpResult, Status
+    from ntgdsl.sqp import Sqp
+    from ntgdsl.sqp_result import SqpResult, Status
     from ntgdsl.temporal import TemporalNetwork, check_temporal
     from ntgdsl.transcription import Transcription, transcribe

@@ -47,7 +47,7 @@ from ntgdsl.choices import Choice, Outcome, Search, SearchNode, resolved_mission
 from ntgdsl.errors import NoChoiceSolved, TemporalInconsistency
 from ntgdsl.mission import Mission, SingleIntegratorRobot
 from ntgdsl.solution import Solution
-from ntgdsl.sqp import Status
+from ntgdsl.sqp_result import Status
 from ntgdsl.static_checks import static_problems
 from ntgdsl.temporal import ALLEN_DEFINITIONS, check_temporal
 

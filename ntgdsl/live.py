@@ -29,7 +29,7 @@ if TYPE_CHECKING:
 
     from ntgdsl.mcap_.messages import Channel
     from ntgdsl.solution import Solution
-    from ntgdsl.sqp import Iteration
+    from ntgdsl.sqp_result import Iteration
 
 log = logging.getLogger(__name__)
 

@@ -44,7 +44,7 @@ from ntgdsl.user_terms import QuadraticCost, UserRows, UserTerms
 
 if TYPE_CHECKING:
     from ntgdsl.solution import Solution
-    from ntgdsl.sqp import Iteration
+    from ntgdsl.sqp_result import Iteration
 
 
 class Model:

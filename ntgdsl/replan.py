@@ -26,7 +26,7 @@ from ntgdsl.remaining import Remaining, remaining_mission
 from ntgdsl.replanned import AnySolution, PlanPiece, ReplannedSolution, joined, plan_pieces, plan_references
 from ntgdsl.solution import RobotPlan, SegmentPlan, Solution
 from ntgdsl.solve import solve
-from ntgdsl.sqp import Iteration, SqpResult, Status
+from ntgdsl.sqp_result import Iteration, SqpResult, Status
 from ntgdsl.start_state import RobotState, plan_state
 
 log = logging.getLogger(__name__)

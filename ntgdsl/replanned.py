@@ -26,7 +26,7 @@ from ntgdsl.bspline import SplineBasis, spline_basis
 from ntgdsl.dynamics import MODELS
 from ntgdsl.mission import Mission
 from ntgdsl.solution import RobotPlan, SegmentPlan, Solution
-from ntgdsl.sqp import SqpResult, Status
+from ntgdsl.sqp_result import SqpResult, Status
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ import numpy as np
 
 from ntgdsl.dynamics import MODELS
 from ntgdsl.mission import Mission, Relation
-from ntgdsl.sqp import SqpResult, Status
+from ntgdsl.sqp_result import SqpResult, Status
 from ntgdsl.transcription import Transcription
 
 if TYPE_CHECKING:

@@ -13,7 +13,8 @@ from ntgdsl.backends import make_backend
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.mission import Mission
 from ntgdsl.solution import Solution
-from ntgdsl.sqp import Iteration, Sqp, SqpResult, Status
+from ntgdsl.sqp import Sqp
+from ntgdsl.sqp_result import Iteration, SqpResult, Status
 from ntgdsl.temporal import TemporalNetwork, check_temporal
 from ntgdsl.transcription import transcribe
 
@@ -41,7 +42,7 @@ def solve(mission: Mission, backend: str | None = None,
     backend
         QP backend name; default: the mission's ``[solver] backend``.
     on_iteration
-        Called with each SQP :class:`ntgdsl.sqp.Iteration` as it ends (progress display).
+        Called with each SQP :class:`ntgdsl.sqp_result.Iteration` as it ends (progress display).
     user
         Constraints and costs added in Python, compiled over this mission's variables
         (:meth:`ntgdsl.model.Model.solve` passes its own); the SQP holds them with the mission's.

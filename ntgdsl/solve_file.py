@@ -17,7 +17,7 @@ from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
 
 if TYPE_CHECKING:
     from ntgdsl.solution import Solution
-    from ntgdsl.sqp import Iteration
+    from ntgdsl.sqp_result import Iteration
 
 INVALID, ERROR = "invalid", "error"
 """The ``status`` of a file that cannot be planned (its problems are listed) and of one whose solve failed."""

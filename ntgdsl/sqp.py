@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
-from enum import Enum
 from typing import Callable
 
 import numpy as np
@@ -38,6 +36,7 @@ from ntgdsl.backends.base import QPBackend
 from ntgdsl.errors import BackendError
 from ntgdsl.qp import QP, QPResult, QPStatus
 from ntgdsl.qp_model import QPModel, Rows
+from ntgdsl.sqp_result import Iteration, SqpResult, Status
 from ntgdsl.transcription import Transcription
 
 log = logging.getLogger(__name__)
@@ -45,74 +44,6 @@ log = logging.getLogger(__name__)
 
 class _LinearInfeasible(Exception):
     """The linear rows alone admit no point."""
-
-
-class Status(Enum):
-    """How an SQP solve ended (values are the JSON spellings)."""
-
-    CONVERGED = "converged"
-    INFEASIBLE = "infeasible"
-    ITERATION_LIMIT = "iteration_limit"
-    TIME_LIMIT = "time_limit"
-    BACKEND_ERROR = "backend_error"
-
-    @property
-    def message(self) -> str:
-        """Human sentence."""
-        return {
-            "converged": "converged to a feasible local optimum",
-            "infeasible": "no feasible trajectory found (locally infeasible)",
-            "iteration_limit": "stopped at the iteration limit",
-            "time_limit": "stopped at the time limit",
-            "backend_error": "the QP backend failed",
-        }[self.value]
-
-
-@dataclass(frozen=True)
-class Iteration:
-    """One SQP iteration (units: cost as the mission's, violation [m], times [s])."""
-
-    k: int
-    cost: float
-    violation: float
-    merit: float
-    penalty: float
-    trust_radius: float
-    step: float
-    predicted: float
-    actual: float
-    ratio: float
-    accepted: bool
-    qp_status: str
-    qp_iterations: int
-    qp_time: float
-    build_time: float
-    rows: int
-
-
-@dataclass
-class SqpResult:
-    """Outcome of :func:`solve_nlp`."""
-
-    status: Status
-    v: np.ndarray
-    cost: float
-    violation: float
-    history: list[Iteration]
-    violations: list[str]
-    backend: str
-    solve_time: float
-    build_time: float = 0.0
-    qp_time: float = 0.0
-    qp_iterations: int = 0
-    setups: int = 0
-    message: str = ""
-    extras: dict = field(default_factory=dict)
-
-    @property
-    def iterations(self) -> int:
-        """Number of SQP iterations (QPs solved)."""
-        return len(self.history)
 
 
 class Sqp:

@@ -282,7 +282,7 @@ def test_separation_values_by_hand():
 
 
 def _dummy_result():
-    from ntgdsl.sqp import SqpResult, Status
+    from ntgdsl.sqp_result import SqpResult, Status
 
     return SqpResult(Status.CONVERGED, np.zeros(0), 0.0, 0.0, [], [], "none", 0.0)
 

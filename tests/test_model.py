@@ -14,7 +14,7 @@ import missions as small
 import ntgdsl
 from ntgdsl.errors import ModelError
 from ntgdsl.model import Model
-from ntgdsl.sqp import Status
+from ntgdsl.sqp_result import Status
 from ntgdsl.transcription import transcribe
 from ntgdsl.verify import trajectories, verify
 

@@ -15,7 +15,8 @@ import missions as small
 import ntgdsl
 from ntgdsl import scenarios
 from ntgdsl.initial_guess import initial_guess
-from ntgdsl.sqp import Sqp, Status
+from ntgdsl.sqp import Sqp
+from ntgdsl.sqp_result import Status
 from ntgdsl.terms import SeparationTerm
 from ntgdsl.verify import trajectories, verify
 
@@ -120,7 +121,7 @@ def test_broad_phase_never_drops_a_pair_that_comes_close(scene) -> None:
 
 
 def _empty_result():
-    from ntgdsl.sqp import SqpResult
+    from ntgdsl.sqp_result import SqpResult
 
     return SqpResult(Status.CONVERGED, np.zeros(0), 0.0, 0.0, [], [], "none", 0.0)
 

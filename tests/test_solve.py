@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 import missions as small
 import ntgdsl
 from cli.main import app
-from ntgdsl.sqp import Status
+from ntgdsl.sqp_result import Status
 from ntgdsl.verify import trajectories, verify
 
 REPO = Path(__file__).resolve().parent.parent

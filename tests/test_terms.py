@@ -17,7 +17,7 @@ import ntgdsl
 from ntgdsl.dynamics import Unicycle
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.mission import loads_mission
-from ntgdsl.sqp import Status
+from ntgdsl.sqp_result import Status
 from ntgdsl.terms.acceleration import AccelerationTerm
 from ntgdsl.terms.boundary import HeadingContinuityTerm, VelocityContinuityTerm
 from ntgdsl.terms.keep_out import KeepOutTerm

@@ -10,7 +10,8 @@ from __future__ import annotations
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.mission import Mission
 from ntgdsl.solution import Solution
-from ntgdsl.sqp import Sqp, SqpResult, Status
+from ntgdsl.sqp import Sqp
+from ntgdsl.sqp_result import SqpResult, Status
 from ntgdsl.temporal import check_temporal
 from ntgdsl.transcription import transcribe
 

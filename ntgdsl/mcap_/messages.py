@@ -15,7 +15,7 @@ from ntgdsl.palette import TARGET_COLOR, ZONE_COLOR, robot_colors
 
 if TYPE_CHECKING:
     from ntgdsl.solution import Solution
-    from ntgdsl.sqp import Iteration
+    from ntgdsl.sqp_result import Iteration
 
 MAP_FRAME = "map"
 """The fixed frame of every static scene entity and the parent of every robot frame."""

@@ -141,7 +141,7 @@ ROBOT_STATE_SCHEMA: dict[str, Any] = {
 SQP_ITERATION_SCHEMA: dict[str, Any] = {
     "$schema": _DRAFT,
     "title": "ntg.SqpIteration",
-    "description": "One iteration of the trust-region SQP (ntgdsl.sqp.Iteration); cost in the mission's units, "
+    "description": "One iteration of the trust-region SQP (ntgdsl.sqp_result.Iteration); cost in the mission's units, "
                    "violation [m], times [s]",
     "type": "object",
     "properties": {

@@ -63,7 +63,7 @@ class Run:
         True for a repeat not run because an earlier repeat of the same cell hit the time limit.
     history
         Per SQP iteration: ``k, cost, violation, merit, penalty, trust_radius, accepted, qp_status,
-        qp_iterations, qp_time, build_time, rows`` (see :class:`ntgdsl.sqp.Iteration`).
+        qp_iterations, qp_time, build_time, rows`` (see :class:`ntgdsl.sqp_result.Iteration`).
     """
 
     mission: str

@@ -64,7 +64,7 @@ def run_once(mission: Mission, backend: str, time_limit: float | None = None, *,
     """
     import ntgdsl
     from ntgdsl.errors import UnknownBackend
-    from ntgdsl.sqp import Status
+    from ntgdsl.sqp_result import Status
     from ntgdsl.verify import verify
 
     name = label or mission.name
