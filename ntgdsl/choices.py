@@ -62,6 +62,30 @@ def resolved_mission(mission: Mission, decided: dict[int, str], keep_undecided: 
     return mission.model_copy(update={"relations": resolved_relations(mission, decided, keep_undecided)})
 
 
+def carried_choices(choices: tuple[Choice, ...], mission: Mission,
+                    schedule: dict[str, tuple[float, float]], margin: float) -> tuple[Choice, ...]:
+    """A plan's choices for ``mission``'s disjunctive statements (a re-solve's mission: some may be gone).
+
+    Each statement keeps the relation the plan chose for it (matched by its activities and allowed
+    relations, not by position: a removed robot's statements drop out of the list). A statement the plan
+    had not decided gets the allowed relation its schedule breaks least (``schedule``: ``robot.activity``
+    -> (start, end) [s]; ``margin`` [s]: the mission's temporal margin).
+    """
+    from ntgdsl.verify.allen import allen_excess
+
+    chosen = {(c.first, c.second, c.allowed): c.relation for c in choices}
+    out = []
+    for k, rel in enumerate(mission.relations):
+        if not rel.disjunctive:
+            continue
+        relation = chosen.get((rel.first, rel.second, rel.alternatives))
+        if relation is None:
+            x, y = schedule[rel.first], schedule[rel.second]
+            relation = min(rel.alternatives, key=lambda r: allen_excess(r, x, y, margin, rel.min_gap)[0])
+        out.append(Choice(k, rel.first, rel.second, relation, rel.alternatives))
+    return tuple(out)
+
+
 class Outcome(Enum):
     """What happened at a search node (values are the JSON spellings)."""
 

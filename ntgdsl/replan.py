@@ -19,6 +19,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from ntgdsl.choices import carried_choices, resolved_mission
 from ntgdsl.errors import ReplanError
 from ntgdsl.mission import Mission
 from ntgdsl.mission_change import check_change
@@ -83,7 +84,13 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
         raise ReplanError(f"states: unknown robot {', '.join(map(repr, unknown))} (robots: {', '.join(names)})")
     segments = {rp.name: rp for rp in solution.robots()}
     pieces = dict(zip([r.name for r in plan_mission.robots], plan_pieces(solution)))
-    rem = remaining_mission(mission, segments, pieces, at, dict(states or {}), plan_mission, plan_references(solution))
+    # a disjunctive statement keeps the relation the plan chose: the re-solve plans the remaining mission
+    # with it written in (re-deciding the order is a new branch and bound, not a real-time re-solve)
+    schedule = {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in segments.values() for s in rp.segments
+                if s.kind == "action"}
+    choices = carried_choices(solution.choices, mission, schedule, mission.mission.temporal_margin)
+    planned = resolved_mission(mission, {c.index: c.relation for c in choices}) if choices else mission
+    rem = remaining_mission(planned, segments, pieces, at, dict(states or {}), plan_mission, plan_references(solution))
     if rem.mission is None:
         future = None
         label = backend or mission.solver.backend
@@ -100,7 +107,7 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
     for n in rem.notes:
         log.info("%s", n)
     out = ReplannedSolution(mission, at, seg_out, pieces_out, future, result, time.perf_counter() - t0, warm, notes,
-                            _references(rem, future))
+                            _references(rem, future), choices)
     log.info("%s: re-solved at t = %.2f s (%s): %s, %d iterations, %.1f ms", mission.name, at,
              "warm" if warm else "cold", result.status.value, result.iterations, 1e3 * out.solve_time)
     return out

@@ -24,7 +24,8 @@ import numpy as np
 
 from ntgdsl.bspline import SplineBasis, spline_basis
 from ntgdsl.dynamics import MODELS
-from ntgdsl.mission import Mission
+from ntgdsl.choices import Choice, resolved_relations
+from ntgdsl.mission import Mission, Relation
 from ntgdsl.solution import RobotPlan, SegmentPlan, Solution
 from ntgdsl.sqp_result import SqpResult, Status
 
@@ -170,6 +171,9 @@ class ReplannedSolution:
     references
         Per robot and segment the re-solve planned: (reference duration [s] of its rows, its duration [s]), so
         the next re-solve scales and samples them alike (:func:`plan_references`).
+    choices
+        With disjunctive relations: the basic relation each such statement keeps (the one the first plan's
+        branch and bound chose; a re-solve does not re-decide them).
     """
 
     mission: Mission
@@ -182,6 +186,7 @@ class ReplannedSolution:
     warm: bool = True
     notes: list[str] = field(default_factory=list)
     references: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
+    choices: tuple[Choice, ...] = ()
 
     @property
     def status(self) -> Status:
@@ -197,6 +202,11 @@ class ReplannedSolution:
     def iterations(self) -> int:
         """SQP iterations of the re-solve."""
         return self.result.iterations
+
+    @property
+    def relations(self) -> list[Relation]:
+        """The mission's ``[[relations]]`` as planned: each disjunctive statement with its chosen relation."""
+        return resolved_relations(self.mission, {c.index: c.relation for c in self.choices})
 
     @property
     def horizon(self) -> float:
@@ -243,6 +253,8 @@ class ReplannedSolution:
                 for rp in self.segments
             ],
         }
+        if self.choices:
+            d["choices"] = [c.to_dict() for c in self.choices]
         if r.status is not Status.CONVERGED:
             d["violations"] = list(r.violations)
         return d
@@ -253,7 +265,7 @@ def as_replanned(solution: AnySolution) -> ReplannedSolution:
     if isinstance(solution, ReplannedSolution):
         return solution
     return ReplannedSolution(solution.mission, 0.0, solution.robots(), plan_pieces(solution), solution, solution.result,
-                             solution.solve_time, False, [], plan_references(solution))
+                             solution.solve_time, False, [], plan_references(solution), solution.choices)
 
 
 def postponed(solution: AnySolution, robot: str, t: float, d: float) -> ReplannedSolution:

@@ -443,7 +443,7 @@ def _verdict(sim: Simulation, loop: _Loop, ok: bool) -> None:
         sched = {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in plan.robots() for s in rp.segments
                  if s.kind == "action"}
         margin = plan.mission.mission.temporal_margin
-        for rel in plan.mission.relations:
+        for rel in plan.relations:
             e, what = allen_excess(rel.relation, sched[rel.first], sched[rel.second], margin, rel.min_gap)
             if e > 1e-6:
                 out.append(f"the final plan breaks {rel.first} {rel.relation} {rel.second}: {what}")

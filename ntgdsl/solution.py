@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from ntgdsl.choices import Choice, Search, resolved_relations
 from ntgdsl.dynamics import MODELS
 from ntgdsl.mission import Mission, Relation
 from ntgdsl.sqp_result import SqpResult, Status
 from ntgdsl.transcription import Transcription
-
-if TYPE_CHECKING:
-    from ntgdsl.choices import Choice, Search
 
 
 @dataclass(frozen=True)
@@ -67,8 +65,7 @@ class Solution:
     @property
     def relations(self) -> list[Relation]:
         """The mission's ``[[relations]]`` as planned: each disjunctive statement with its chosen relation."""
-        chosen = {c.index: c.relation for c in self.choices}
-        return [rel.resolved(chosen[k]) if k in chosen else rel for k, rel in enumerate(self.mission.relations)]
+        return resolved_relations(self.mission, {c.index: c.relation for c in self.choices})
 
     @property
     def status(self) -> Status:

@@ -361,3 +361,57 @@ def test_a_double_integrator_off_its_planned_velocity_keeps_the_missions_trust_r
     pos, vel = (float(s["x"][0]), float(s["y"][0])), (float(s["vx"][0]), float(s["vy"][0]))
     assert near_radius(m, m, {"uav1": RobotState(pos, vel)}, pieces, 9.5) is not None
     assert near_radius(m, m, {"uav1": RobotState(pos, (vel[0] + 0.5, vel[1]))}, pieces, 9.5) is None
+
+
+# --------------------------------------------------------------------------- disjunctive relations
+
+
+@pytest.fixture(scope="module")
+def tower() -> ntgdsl.Solution:
+    """shared_tower: three robots take turns at one tower in an order the branch and bound chooses."""
+    sol = ntgdsl.solve(ntgdsl.load_mission(REPO / "missions" / "shared_tower.toml"))
+    assert sol.converged and sol.choices
+    return sol
+
+
+def schedule(plan) -> dict[str, tuple[float, float]]:
+    return {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in plan.robots() for s in rp.segments if s.kind == "action"}
+
+
+@pytest.mark.parametrize("at", [0.0, 12.5, 30.0])
+def test_a_disjunctive_statement_keeps_the_order_the_plan_chose(tower, at):
+    """A re-solve of a plan whose statements allow either order keeps each one's chosen relation: the same
+    choices, the same plan (1 SQP iteration, within 1e-3 m), and the stitched schedule meets every chosen
+    relation (before, this raised a KeyError on the listed relations)."""
+    from ntgdsl.verify.allen import allen_excess
+
+    r = ntgdsl.replan(tower, at)
+    assert r.converged and r.iterations == 1, r.result.message
+    assert r.choices == tower.choices
+    assert [rel.relation for rel in r.relations] == [c.relation for c in tower.choices]
+    assert max_gap(r, tower, grid(tower)) < 1e-3
+    sched, margin = schedule(r), tower.mission.mission.temporal_margin
+    for rel in r.relations:
+        assert allen_excess(rel.relation, sched[rel.first], sched[rel.second], margin, rel.min_gap)[0] <= 1e-6, rel
+    again = ntgdsl.replan(r, at + 5.0, r.mission.model_copy(update={"zones": [Zone(name="z", center=(0.0, -500.0), radius=1.0)]}))
+    assert again.converged and again.choices == tower.choices
+
+
+def test_carried_choices_follow_statements_not_positions(tower):
+    """Choices are matched by activities and allowed relations (a dropped statement shifts the others'
+    positions); a statement the plan never decided gets the relation its schedule breaks least."""
+    from ntgdsl.choices import carried_choices
+
+    m = tower.mission
+    sched, margin = schedule(tower), m.mission.temporal_margin
+    fewer = m.model_copy(update={"relations": m.relations[1:]})
+    carried = carried_choices(tower.choices, fewer, sched, margin)
+    assert [(c.index, c.first, c.second, c.relation) for c in carried] == [
+        (c.index - 1, c.first, c.second, c.relation) for c in tower.choices[1:]]
+    undecided = carried_choices((), m, sched, margin)
+    assert [c.relation for c in undecided] == [c.relation for c in tower.choices]
+    flipped = dict(sched)
+    a, b = m.relations[0].first, m.relations[0].second
+    flipped[a], flipped[b] = sched[b], sched[a]
+    first = {"before": "after", "after": "before"}[tower.choices[0].relation]
+    assert carried_choices((), m, flipped, margin)[0].relation == first

@@ -280,6 +280,28 @@ def test_the_popup_threat_example_completes(tmp_path):
     assert "simulation completed" in res.stdout
 
 
+
+def test_a_mission_with_either_order_statements_simulates_to_the_end(tmp_path):
+    """shared_tower (each tower visit before or after the others'): every re-solve keeps the order chosen at
+    the start, and the last /plan meets one allowed relation of every statement, the same one throughout."""
+    mission = ntgdsl.load_mission(REPO / "missions" / "shared_tower.toml")
+    log = tmp_path / "tower.mcap"
+    res = runner.invoke(app, ["simulate", str(mission.source), "-o", str(log), "--json", "--period", "5"])
+    assert res.exit_code == 0, res.output
+    lines = [json.loads(x) for x in res.stdout.splitlines() if x.strip()]
+    assert lines[-1]["status"] == "completed" and all(x["status"] == "converged" for x in lines[:-1])
+    margin = mission.mission.temporal_margin - 1e-6
+    orders = []
+    for _, plan in read_mcap(log).messages_by_topic["/plan"]:
+        sched = {f"{r['name']}.{s['activity']}": (s["start"], s["end"]) for r in plan["robots"] for s in r["segments"]
+                 if s["kind"] == "action"}
+        orders.append([next((r for r in rel.alternatives if relation_holds(r, sched[rel.first], sched[rel.second], margin)), None)
+                       for rel in mission.relations])
+    assert None not in orders[-1] and all(o == orders[0] for o in orders)
+    assert all("choices" in plan for _, plan in read_mcap(log).messages_by_topic["/plan"])
+    _validate_every_message(log)
+
+
 # --------------------------------------------------------------------------- failing re-solves and bad input
 
 
