@@ -123,11 +123,14 @@ class TimelinePanel:
         horizon = float(self.plan["horizon"])
         acts = {f"{r['name']}.{s['activity']}": (s["start"], s["end"], self.row[r["name"]])
                 for r in self.plan["robots"] for s in r["segments"] if s["kind"] == "action"}
-        chosen = {c["index"]: c["relation"] for c in self.plan.get("choices", [])}
-        for k, rel in enumerate(self.mission.relations):
-            if rel.first not in acts or rel.second not in acts or (rel.disjunctive and k not in chosen):
+        # a choice names its statement by activities and allowed relations: after a re-solve that removed a
+        # robot the plan's statements are fewer than the log's mission has, and their positions shift
+        chosen = {(c["first"], c["second"], tuple(c["allowed"])): c["relation"] for c in self.plan.get("choices", [])}
+        for rel in self.mission.relations:
+            key = (rel.first, rel.second, rel.alternatives)
+            if rel.first not in acts or rel.second not in acts or (rel.disjunctive and key not in chosen):
                 continue
-            name = chosen[k] if rel.disjunctive else rel.relation
+            name = chosen[key] if rel.disjunctive else rel.relation
             X, Y = acts[rel.first], acts[rel.second]
             pts = {"X-": (X[0], X[2]), "X+": (X[1], X[2]), "Y-": (Y[0], Y[2]), "Y+": (Y[1], Y[2])}
             anchors: list[tuple[float, float]] = []

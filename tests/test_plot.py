@@ -340,3 +340,30 @@ def test_timeline_shows_the_chosen_relations(tmp_path: Path) -> None:
         svgs = [_svg_text(plot_solution(sol, tmp_path / "plan.svg")), _svg_text(plot_log(read_mcap(log), tmp_path / "log.svg"))]
     for svg in svgs:
         assert "before (chosen)" in svg and "after" not in svg
+
+
+def test_timeline_matches_choices_to_statements_by_their_activities() -> None:
+    """After a re-solve that removed a robot, the plan's choices are fewer than the log mission's statements and
+    their positions shift: each is drawn between its own activities (its label's anchors on their rows), and a
+    statement the plan no longer has is not drawn."""
+    import matplotlib.pyplot as plt
+
+    from ntgdsl.plot_timeline import BAR, TimelinePanel
+
+    sol = solve(load_mission(REPO / "missions" / "shared_tower.toml"))
+    plan = sol.to_dict()
+    m = sol.mission
+    kept = [k for k, rel in enumerate(m.relations) if "uav2" not in (rel.first + rel.second)]
+    assert kept and kept[0] > 0  # the statements naming uav2 come first: the others' positions shift
+    plan["choices"] = [dict(c.to_dict(), index=i) for i, c in enumerate(c for c in sol.choices if c.index in kept)]
+    fig, ax = plt.subplots()
+    try:
+        panel = TimelinePanel(ax, plan, m, [], {r.name: "C0" for r in m.robots}, [], 0.45)
+        panel.draw()
+    finally:
+        plt.close(fig)
+    by_index = {c.index: c for c in sol.choices}
+    assert [text for text, _ in panel.relation_labels] == [f"{by_index[k].relation} (chosen)" for k in kept]
+    for (_, anchors), k in zip(panel.relation_labels, kept):
+        rows = {panel.row[m.relations[k].first.partition(".")[0]], panel.row[m.relations[k].second.partition(".")[0]]}
+        assert all(min(abs(y - r) for r in rows) <= BAR + 0.26 for _, y in anchors), (k, anchors)
