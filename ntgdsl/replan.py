@@ -16,6 +16,7 @@ import logging
 import math
 import time
 from collections.abc import Callable, Mapping
+from typing import NamedTuple
 
 import numpy as np
 
@@ -97,10 +98,10 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
         result = SqpResult(Status.CONVERGED, np.zeros(0), 0.0, 0.0, [], [], label, 0.0,
                            message=f"nothing left to plan: every robot has finished by t = {at:.2f} s")
     else:
-        radius = near_radius(plan_mission, mission, dict(states or {}), pieces, at) if warm else None
+        radii = near_radius(plan_mission, mission, dict(states or {}), pieces, at) if warm else None
         future = solve(rem.mission, backend, on_iteration, network=rem.network, elapsed=rem.elapsed,
                        v0=rem.v0 if warm else None, reference_durations=rem.reference if warm else None,
-                       first_radius=radius)
+                       first_radius=radii.near if radii else None, first_radius_feasible=radii.feasible if radii else None)
         result = future.result
     seg_out, pieces_out = stitch(mission, rem, future, at)
     notes = change.dropped + rem.notes
@@ -115,18 +116,34 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
 
 NEAR = 0.05
 """Fraction of the mission's trust radius a warm re-solve with nothing changed starts from (:func:`near_radius`)."""
+NEAR_FEASIBLE = 0.01
+"""The same, for a warm start that already holds every row (a straight transit re-parameterized exactly)."""
+
+
+class NearRadii(NamedTuple):
+    """First trust radii [m] of a warm re-solve whose world has not changed (:func:`near_radius`)."""
+
+    near: float
+    """For the warm start as it is (:data:`NEAR` of the mission's, plus 4x the measured offset)."""
+    feasible: float
+    """For a warm start that holds every row to the feasibility tolerance (:data:`NEAR_FEASIBLE` of the
+    mission's, plus 4x the measured offset): the step left is the re-parameterization's rounding."""
 
 
 def near_radius(plan_mission: Mission, mission: Mission, states: Mapping[str, RobotState],
-                pieces: Mapping[str, list[PlanPiece]], at: float) -> float | None:
-    """First trust radius [m] of a warm re-solve whose world has not changed, or None (the mission's own).
+                pieces: Mapping[str, list[PlanPiece]], at: float) -> NearRadii | None:
+    """First trust radii [m] of a warm re-solve whose world has not changed, or None (the mission's own).
 
     With the same mission and the robots where the plan has them, the warm start is the old optimum, a step
     of millimetres from the new one (the cut segment re-parameterized): a small trust box leaves out the
     rows no such step can reach (paper mission: 1 461 rows in the first QP with the mission's 20 m, 649 with
-    1 m). The radius is :data:`NEAR` of the mission's, plus 4 times the largest distance between a measured
-    position and the plan's; a held-up robot, or a measured velocity or heading of a robot whose model has
-    one that differs from the plan's, keeps the mission's radius (timing and turns may have to move far).
+    1 m, 609 with 0.2 m). The radius is :data:`NEAR` of the mission's (:data:`NEAR_FEASIBLE` where the warm
+    start holds every row: the SQP picks, :attr:`ntgdsl.sqp.Sqp.first_radius_feasible`), plus 4 times the
+    largest distance between a measured position and the plan's. A curved transit's remainder is a
+    least-squares fit that misses its input bounds a little and moves further to a new optimum (formation:
+    the tiny box cost it 14 % more iterations). A held-up robot, or a measured velocity or heading of a robot
+    whose model has one that differs from the plan's, keeps the mission's radius (timing and turns may have
+    to move far).
     """
     if mission != plan_mission:
         return None
@@ -144,7 +161,7 @@ def near_radius(plan_mission: Mission, mission: Mission, states: Mapping[str, Ro
                                                    or abs(math.remainder(state.heading - plan.heading, math.tau)) > 1e-6))):
             return None
     radius = NEAR * default + 4.0 * off
-    return radius if radius < default else None
+    return NearRadii(radius, NEAR_FEASIBLE * default + 4.0 * off) if radius < default else None
 
 
 def _references(rem: Remaining, future: Solution | None) -> dict[str, dict[str, tuple[float, float]]]:

@@ -29,7 +29,7 @@ def solve(mission: Mission, backend: str | None = None,
           v0: np.ndarray | None = None, network: TemporalNetwork | None = None, elapsed: np.ndarray | None = None,
           reference_durations: np.ndarray | None = None,
           on_iterate: Callable[[Iteration, Solution], None] | None = None,
-          first_radius: float | None = None) -> Solution:
+          first_radius: float | None = None, first_radius_feasible: float | None = None) -> Solution:
     """Plan a validated mission.
 
     A mission with disjunctive relations (``relation = ["before", "after"]``) is planned by
@@ -67,6 +67,9 @@ def solve(mission: Mission, backend: str | None = None,
     first_radius
         Trust radius of the first QP [m] (:attr:`ntgdsl.sqp.Sqp.first_radius`) for a warm start ``v0`` known
         to be close to the solution; default the mission's trust radius. Not for disjunctive missions.
+    first_radius_feasible
+        Trust radius of the first QP [m] when ``v0`` already holds every row
+        (:attr:`ntgdsl.sqp.Sqp.first_radius_feasible`); default ``first_radius``. Not for disjunctive missions.
 
     Raises
     ------
@@ -87,6 +90,7 @@ def solve(mission: Mission, backend: str | None = None,
     tr = transcribe(mission, network, user, elapsed=elapsed, reference_durations=reference_durations)
     sqp = Sqp(tr, qp)
     sqp.first_radius = first_radius
+    sqp.first_radius_feasible = first_radius_feasible
     def both(it: Iteration) -> None:
         if on_iteration is not None:
             on_iteration(it)

@@ -78,6 +78,10 @@ class Sqp:
         self.first_radius: float | None = None
         """Trust radius [m] of the first QP when it should differ from :attr:`trust_radius` (a warm start known
         to be close to the solution: :func:`ntgdsl.replan.replan` with nothing changed); None: the same."""
+        self.first_radius_feasible: float | None = None
+        """Trust radius [m] of the first QP when the start holds every row to :attr:`feasibility_tolerance` (a
+        warm start that is the old optimum re-parameterized exactly: the step left is rounding); None:
+        :attr:`first_radius`."""
         self.penalty = scales.penalty
         """Initial l1 penalty weight [cost/m]."""
         self.feasibility_tolerance = scales.feasibility_tolerance
@@ -179,11 +183,15 @@ class Sqp:
                 return self._finish(failed[0], v, mu, history, t_start, failed[1])
             projected = True
         phi, J, V, vals = self.merit(v, mu)
+        feasible = self.max_violation(vals) <= self.feasibility_tolerance
+        if (self.first_radius_feasible is not None and feasible
+                and self.tr.linear_violation(v) <= self.feasibility_tolerance):
+            radius = self.first_radius_feasible
         x_prev = None
         build_t = qp_t = 0.0
         qp_iters = 0
         fails = 0
-        progress: list[tuple[float, bool]] = [(phi, self.max_violation(vals) <= self.feasibility_tolerance)]
+        progress: list[tuple[float, bool]] = [(phi, feasible)]
         polish = False
         status = Status.ITERATION_LIMIT
         message = ""

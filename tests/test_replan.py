@@ -330,17 +330,19 @@ def test_models_with_a_state_start_as_the_plan_has_them(name, at):
 def test_a_resolve_with_nothing_changed_starts_from_a_small_trust_box(paper):
     """Same world, robots on their plan: the first trust radius is NEAR of the mission's, grown by 4x a
     measured offset; a changed world, a held robot or a moved double integrator's velocity keep the mission's."""
-    from ntgdsl.replan import NEAR, near_radius
+    from ntgdsl.replan import NEAR, NEAR_FEASIBLE, near_radius
 
     m = paper.mission
     pieces = dict(zip([r.name for r in m.robots], plan_pieces(paper)))
     default = m.solver_scales.trust_radius
     p = paper.sample(np.array([8.0]))["uav3"]
     here = (float(p["x"][0]), float(p["y"][0]))
-    assert near_radius(m, m.model_copy(), {}, pieces, 8.0) == pytest.approx(NEAR * default)
-    assert near_radius(m, m, {"uav3": RobotState(here)}, pieces, 8.0) == pytest.approx(NEAR * default, abs=1e-6)
+    assert near_radius(m, m.model_copy(), {}, pieces, 8.0) == pytest.approx((NEAR * default, NEAR_FEASIBLE * default))
+    assert near_radius(m, m, {"uav3": RobotState(here)}, pieces, 8.0) == pytest.approx(
+        (NEAR * default, NEAR_FEASIBLE * default), abs=1e-6)
     off = RobotState((here[0] + 0.3, here[1] - 0.4))
-    assert near_radius(m, m, {"uav3": off}, pieces, 8.0) == pytest.approx(NEAR * default + 2.0, abs=1e-6)
+    assert near_radius(m, m, {"uav3": off}, pieces, 8.0) == pytest.approx(
+        (NEAR * default + 2.0, NEAR_FEASIBLE * default + 2.0), abs=1e-6)
     assert near_radius(m, m, {"uav3": RobotState((here[0] + default, here[1]))}, pieces, 8.0) is None
     assert near_radius(m, m.model_copy(update={"zones": [POPUP]}), {}, pieces, 8.0) is None
     assert near_radius(m, m, {"uav3": RobotState(here, hold=1.0)}, pieces, 8.0) is None
@@ -350,6 +352,28 @@ def test_a_resolve_with_nothing_changed_starts_from_a_small_trust_box(paper):
     s = r.sample(np.array([8.0 + 1e-9]))["uav3"]
     assert (s["x"][0], s["y"][0]) == pytest.approx(off.position, abs=1e-6)
 
+
+
+def test_a_start_that_holds_every_row_gets_the_smaller_first_box(paper):
+    """Sqp.first_radius_feasible is the first QP's radius when the start holds every row (the paper's optimum:
+    its box of 0.2 m leaves out more rows than the 1 m of first_radius), first_radius when it does not."""
+    from ntgdsl.backends import make_backend
+    from ntgdsl.sqp import Sqp
+
+    tr, v = paper.transcription, paper.result.v
+    small, near = 0.2, 1.0
+    rows = {r: Sqp(tr).build_qp(v, trust_radius=r)[0].m for r in (small, near)}
+    assert rows[small] < rows[near]
+    sq = Sqp(tr, make_backend("piqp"))
+    sq.first_radius, sq.first_radius_feasible = near, small
+    res = sq.solve(v)
+    assert res.history[0].rows == rows[small] and res.iterations == 1 and res.status.value == "converged"
+    off = v.copy()
+    off[tr.layout.cols(1).x[5]] += 5.0  # a control point of uav1's first action, out of its target disc
+    assert tr.linear_violation(off) > sq.feasibility_tolerance
+    sq = Sqp(tr, make_backend("piqp"))
+    sq.first_radius, sq.first_radius_feasible = near, small
+    assert sq.solve(off).history[0].rows == Sqp(tr).build_qp(off, trust_radius=near)[0].m
 
 def test_a_double_integrator_off_its_planned_velocity_keeps_the_missions_trust_radius():
     from ntgdsl.replan import near_radius
