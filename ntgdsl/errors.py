@@ -91,7 +91,8 @@ class ExportError(NtgError, ValueError):
 class ReplanError(NtgError, ValueError):
     """A re-solve (:func:`ntgdsl.replan.replan`) was asked for what it cannot do: a new mission that differs
     from the old one in more than zones, targets, activity windows and durations and removed robots (the
-    message names what changed), a time that is not a finite number >= 0, a state of an unknown robot."""
+    message names what changed), a time that is not a finite number >= 0, a state of an unknown robot, a plan
+    with terms added in Python."""
 
 
 class BackendError(NtgError):

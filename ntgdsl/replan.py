@@ -66,8 +66,9 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
     Raises
     ------
     ReplanError
-        ``at`` is not a finite time >= 0, a state names an unknown robot, or the mission changed in a way a
-        re-solve cannot follow (the message names each change).
+        ``at`` is not a finite time >= 0, a state names an unknown robot, the mission changed in a way a
+        re-solve cannot follow (the message names each change), or the plan holds terms added in Python
+        (:class:`ntgdsl.model.Model`), which a re-solve cannot carry.
     TemporalInconsistency
         What is left cannot meet the timing any more (a simultaneous start one robot has missed, a window
         gone by): the message lists the statements, with the time points already past.
@@ -78,6 +79,7 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
     at = float(at)
     plan_mission = solution.mission
     mission = mission or plan_mission
+    _refuse_user_terms(solution)
     change = check_change(plan_mission, mission)
     names = [r.name for r in mission.robots]
     unknown = sorted(set(states or {}) - set(names))
@@ -112,6 +114,20 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
     log.info("%s: re-solved at t = %.2f s (%s): %s, %d iterations, %.1f ms", mission.name, at,
              "warm" if warm else "cold", result.status.value, result.iterations, 1e3 * out.solve_time)
     return out
+
+
+def _refuse_user_terms(solution: AnySolution) -> None:
+    """A plan with terms added in Python (:class:`ntgdsl.model.Model`) cannot be re-solved: its constraints and
+    costs are expressions over the whole plan's variables (a segment's coefficients at tau of the uncut
+    segment, sums of its durations), which the remaining mission re-parameterizes; dropping them would plan
+    what the user ruled out."""
+    user = getattr(getattr(solution, "transcription", None), "user", None)
+    if user is None or not (user.constraints or user.cost is not None):
+        return
+    what = [f"constraint '{c.name}'" for c in user.constraints] + (["a cost"] if user.cost is not None else [])
+    raise ReplanError(f"{solution.mission.source}: the plan holds terms added in Python ({', '.join(what)}); a "
+                      "re-solve cannot carry them to the remaining mission and will not drop them: re-plan with "
+                      "the Model on the new mission instead")
 
 
 NEAR = 0.05

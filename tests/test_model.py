@@ -169,6 +169,23 @@ def test_binding_constraint_changes_the_plan_and_holds():
     assert report["user:bridge"].worst == pytest.approx(0.0, abs=1e-6)
 
 
+
+def test_a_plan_with_python_terms_is_not_re_solved_without_them():
+    """ntgdsl.replan of a Model's plan refuses, naming its terms (a re-solve used to drop them silently: the
+    bridge's y >= 8 at mid-transit was lost); a Model without terms re-solves as any plan."""
+    from ntgdsl.errors import ReplanError
+
+    mission = small.load("one_robot_one_target")
+    model = Model(mission)
+    model.add_constraint(model.position("r1", "to_look", [0.5])[0, 1] >= 8.0, name="bridge")
+    model.add_cost(cp.square(model.duration("r1", "look") - 3.0))
+    sol = model.solve()
+    assert sol.converged
+    with pytest.raises(ReplanError, match=r"terms added in Python \(constraint 'bridge', a cost\).*will not drop them"):
+        ntgdsl.replan(sol, 1.0)
+    plain = Model(mission).solve()
+    assert ntgdsl.replan(plain, 1.0).converged
+
 def test_corridor_on_control_points_holds_at_every_instant():
     """An affine bound on every control point of the paper's uav3 transit to c (x - y >= -90 m, which its free path
     breaks near c) holds on the whole path, sampled densely."""
