@@ -153,7 +153,7 @@ def near_radius(plan_mission: Mission, mission: Mission, states: Mapping[str, Ro
     With the same mission and the robots where the plan has them, the warm start is the old optimum, a step
     of millimetres from the new one (the cut segment re-parameterized): a small trust box leaves out the
     rows no such step can reach (paper mission: 1 461 rows in the first QP with the mission's 20 m, 649 with
-    1 m, 609 with 0.2 m). The radius is :data:`NEAR` of the mission's (:data:`NEAR_FEASIBLE` where the warm
+    1 m, 176–226 with 0.2 m). The radius is :data:`NEAR` of the mission's (:data:`NEAR_FEASIBLE` where the warm
     start holds every row: the SQP picks, :attr:`ntgdsl.sqp.Sqp.first_radius_feasible`), plus 4 times the
     largest distance between a measured position and the plan's. A curved transit's remainder is a
     least-squares fit that misses its input bounds a little and moves further to a new optimum (formation:
