@@ -6,7 +6,8 @@ a time ``at`` [s] and the robots' states then into
 * a :class:`~ntgdsl.mission.Mission` whose clock starts at ``at`` (t' = t - at): every robot that still
   has something to do starts at its state then (position; velocity for a double integrator, heading for
   a unicycle), with its remaining activities; windows move by -at; an action under way keeps what is
-  left of its ``min_duration`` / ``max_duration`` and comes without a transit (``resumed``); a held-up
+  left of its ``min_duration`` / ``max_duration`` and comes without a transit (``resumed``), at its target
+  as the plan had it if the target has moved away from the robot (``~was``); a held-up
   robot first waits, pinned, on a zero-radius target (``~hold``); a robot that has finished is parked,
   a keep-out circle of the mission's separation for the others;
 * its temporal network: the mission's own rows, plus every relation's endpoint (in)equalities with
@@ -34,7 +35,7 @@ from ntgdsl.mission import Activity, Mission, Target, Zone
 from ntgdsl.mission_change import relation_text
 from ntgdsl.replanned import PlanPiece
 from ntgdsl.solution import RobotPlan, SegmentPlan
-from ntgdsl.start_state import RobotState, plan_state, start_for_plan
+from ntgdsl.start_state import RobotState, inside_polygon, plan_state, start_for_plan
 from ntgdsl.temporal import Edge, TemporalNetwork, negative_cycle, network_edges, relation_edges, shortest_paths
 from ntgdsl.timeline import Timeline, build_timeline
 from ntgdsl.transcription import Layout
@@ -44,6 +45,8 @@ log = logging.getLogger(__name__)
 
 HOLD = "~hold"
 """Activity name of a held-up robot's wait (not a name a mission file can use for a robot's activity)."""
+WAS = "~was"
+"""Target name prefix of a moved target as the plan had it, for the rest of an action under way there."""
 MIN_PART = 1e-3
 """[s] Shortest remainder of a cut segment and shortest hold a re-solve plans."""
 TIME_EPS = 1e-9
@@ -203,7 +206,12 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
             resumed.append((robot.name, HOLD))
         spent = at - seg.start + hold
         if seg.kind == "action":
-            new_acts.append(_shift(acts[j], at, spent))
+            act = _shift(acts[j], at, spent)
+            was = _place_kept(robot.name, seg, state, targets, plan_mission, at, notes)
+            if was is not None:
+                extra_targets.append(was)
+                act = act.model_copy(update={"target": was.name})
+            new_acts.append(act)
             resumed.append((robot.name, acts[j].name))
         else:
             new_acts.append(_shift(acts[j], at))
@@ -313,6 +321,25 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
         raise TemporalInconsistency(source, labels)
     network = TemporalNetwork(tl, tuple(edges), shortest_paths(tl.n_nodes, edges), lo, hi)
     return Remaining(rem, network, elapsed, reference, v0, origins, history, done, notes)
+
+
+def _place_kept(robot: str, seg: SegmentPlan, state: RobotState, targets: dict[str, Target],
+                plan_mission: Mission | None, at: float, notes: list[str]) -> Target | None:
+    """The target as the plan had it, for the rest of an action under way at ``at`` whose target has moved away
+    from the robot (it is outside the target's region as it is now, inside the region as it was): the action
+    finishes where it started (``~was:<robot>``), and the target's later visits go to where it is now. None
+    where the action can go on at the target as it is (or the robot is in neither region: the re-solve says
+    so)."""
+    facets = plan_mission.solver.region_facets if plan_mission is not None else 0
+    now = targets.get(seg.target or "")
+    old = next((t for t in plan_mission.targets if t.name == seg.target), None) if plan_mission is not None else None
+    if now is None or old is None or old == now or inside_polygon(state.position, now, facets):
+        return None
+    if not inside_polygon(state.position, old, facets):
+        return None
+    notes.append(f"{robot} finishes {seg.name} where it started it: target '{now.name}' moved away from it by "
+                 f"t = {at:.2f} s (its later visits go to where it is now)")
+    return old.model_copy(update={"name": f"{WAS}:{robot}"})
 
 
 def _into_formations(mission: Mission, robots: list, firsts: dict, at: float, notes: list[str]) -> list:

@@ -68,6 +68,12 @@ def plan_state(mission: Mission, pieces: list[PlanPiece], at: float) -> RobotSta
     return RobotState(pos, vel, heading, p.until - at if p.hold else 0.0)
 
 
+def inside_polygon(p: np.ndarray, target: Target, facets: int) -> bool:
+    """Whether ``p`` [m] is in the target's inscribed polygon (to 1e-6 of its radius), where an action's rows
+    hold its control points."""
+    return bool(np.array_equal(_into_polygon(np.asarray(p, dtype=float), target, facets), np.asarray(p, dtype=float)))
+
+
 def _into_polygon(p: np.ndarray, target: Target, facets: int) -> np.ndarray:
     """``p`` [m] moved (little) into the target's inscribed polygon, if it is outside by more than 1e-6 of the
     radius (a plan's own positions, on the polygon to the QP's accuracy, stay as they are)."""

@@ -232,6 +232,29 @@ def test_a_moved_target_and_a_changed_window(paper):
     assert next(s for s in r.robots()[1].segments if s.name == "hold_d").end <= 21.25 + 1e-6
 
 
+
+def test_an_action_under_way_finishes_where_it_started_when_its_target_moves(paper):
+    """Target b moves 15 m while uav2 strikes it (9.0-11.1 s): uav2 finishes its strike in b's old disc (before,
+    the re-solve was infeasible: the action's rows wanted the new disc, which it is outside), and uav1's later
+    look at b goes to the new one; the re-solve verifies against its remaining mission."""
+    m = paper.mission
+    old = next(t for t in m.targets if t.name == "b")
+    new = old.model_copy(update={"position": (old.position[0], old.position[1] + 15.0)})
+    moved = m.model_copy(update={"targets": [new if t.name == "b" else t for t in m.targets]})
+    r = ntgdsl.replan(paper, 10.0, moved)
+    assert r.converged and verify(r.future).ok, str(verify(r.future))
+    assert any("uav2 finishes strike_b where it started it" in n for n in r.notes)
+    segs = {rp.name: {s.name: s for s in rp.segments} for rp in r.robots()}
+
+    def inside(robot: str, seg, target) -> bool:
+        t = np.linspace(max(seg.start, 10.0), seg.end, 200)
+        p = r.sample(t)[robot]
+        return bool(np.all(np.hypot(p["x"] - target.position[0], p["y"] - target.position[1]) <= target.radius + 1e-6))
+
+    assert inside("uav2", segs["uav2"]["strike_b"], old)
+    assert inside("uav1", segs["uav1"]["look_b"], new)
+    assert not inside("uav1", segs["uav1"]["look_b"], old)
+
 def test_a_removed_robot_drops_its_relations(paper, caplog):
     """Without uav2, its relation is dropped with a warning and the others are re-planned."""
     m, dropped = without_robots(paper.mission, {"uav2"})
