@@ -33,7 +33,7 @@ from ntgdsl.dynamics import MODELS
 from ntgdsl.errors import ReplanError, TemporalInconsistency
 from ntgdsl.mission import Activity, Mission, Target, Zone
 from ntgdsl.mission_change import relation_text
-from ntgdsl.replanned import PlanPiece
+from ntgdsl.replanned import AnySolution, PlanPiece, ReplannedSolution
 from ntgdsl.solution import RobotPlan, SegmentPlan
 from ntgdsl.start_state import RobotState, inside_polygon, plan_state, start_for_plan
 from ntgdsl.temporal import Edge, TemporalNetwork, negative_cycle, network_edges, relation_edges, shortest_paths
@@ -147,9 +147,21 @@ def _set_min(edges: list[Edge], lo: np.ndarray, tl: Timeline, g: int, value: flo
     lo[g] = value
 
 
+def kept_places(solution: AnySolution) -> dict[str, tuple[str, Target]]:
+    """Per robot, (activity, target) where the plan's last re-solve kept an action under way at its target's old
+    place (``~was``, :func:`remaining_mission`), so that later re-solves keep it there too."""
+    future = solution.future if isinstance(solution, ReplannedSolution) else None
+    if future is None:
+        return {}
+    m = future.mission
+    return {r.name: (a.name, m.target(a.target)) for r in m.robots for a in r.activities
+            if a.target.startswith(f"{WAS}:")}
+
+
 def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: dict[str, list[PlanPiece]],
                       at: float, states: dict[str, RobotState] | None = None, plan_mission: Mission | None = None,
-                      references: dict[str, dict[str, tuple[float, float]]] | None = None) -> Remaining:
+                      references: dict[str, dict[str, tuple[float, float]]] | None = None,
+                      places: dict[str, tuple[str, Target]] | None = None) -> Remaining:
     """Build the remaining mission of a re-solve at ``at`` (see the module docstring).
 
     Parameters
@@ -169,6 +181,9 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
         Per robot and segment, the old problem's (reference duration, duration) [s]
         (:func:`~ntgdsl.replanned.plan_references`): the remaining problem's rows are scaled and sampled
         alike (a cut segment's in proportion to what is left of it); default the warm start's durations.
+    places
+        Per robot, (activity, target) where the old plan keeps an action under way at its target's old place
+        (:func:`kept_places`); default none.
 
     Raises
     ------
@@ -207,7 +222,7 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
         spent = at - seg.start + hold
         if seg.kind == "action":
             act = _shift(acts[j], at, spent)
-            was = _place_kept(robot.name, seg, state, targets, plan_mission, at, notes)
+            was = _place_kept(robot.name, seg, state, targets, plan_mission, (places or {}).get(robot.name), at, notes)
             if was is not None:
                 extra_targets.append(was)
                 act = act.model_copy(update={"target": was.name})
@@ -324,19 +339,27 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
 
 
 def _place_kept(robot: str, seg: SegmentPlan, state: RobotState, targets: dict[str, Target],
-                plan_mission: Mission | None, at: float, notes: list[str]) -> Target | None:
+                plan_mission: Mission | None, kept: tuple[str, Target] | None, at: float,
+                notes: list[str]) -> Target | None:
     """The target as the plan had it, for the rest of an action under way at ``at`` whose target has moved away
     from the robot (it is outside the target's region as it is now, inside the region as it was): the action
     finishes where it started (``~was:<robot>``), and the target's later visits go to where it is now. None
     where the action can go on at the target as it is (or the robot is in neither region: the re-solve says
-    so)."""
-    facets = plan_mission.solver.region_facets if plan_mission is not None else 0
+    so). ``kept``: (activity, target) where the old plan already kept an action there (:func:`kept_places`)."""
+    if plan_mission is None:
+        return None
+    facets = plan_mission.solver.region_facets
     now = targets.get(seg.target or "")
-    old = next((t for t in plan_mission.targets if t.name == seg.target), None) if plan_mission is not None else None
-    if now is None or old is None or old == now or inside_polygon(state.position, now, facets):
+    if kept is not None and kept[0] == seg.activity:
+        old = kept[1]
+    else:
+        old = next((t for t in plan_mission.targets if t.name == seg.target), None)
+    if now is None or old is None or (old.position, old.radius) == (now.position, now.radius):
         return None
-    if not inside_polygon(state.position, old, facets):
+    if inside_polygon(state.position, now, facets) or not inside_polygon(state.position, old, facets):
         return None
+    if kept is not None and kept[0] == seg.activity:
+        return old
     notes.append(f"{robot} finishes {seg.name} where it started it: target '{now.name}' moved away from it by "
                  f"t = {at:.2f} s (its later visits go to where it is now)")
     return old.model_copy(update={"name": f"{WAS}:{robot}"})

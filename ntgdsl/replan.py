@@ -24,7 +24,7 @@ from ntgdsl.choices import carried_choices, resolved_mission
 from ntgdsl.errors import ReplanError
 from ntgdsl.mission import Mission
 from ntgdsl.mission_change import check_change
-from ntgdsl.remaining import Remaining, remaining_mission
+from ntgdsl.remaining import Remaining, kept_places, remaining_mission
 from ntgdsl.replanned import AnySolution, PlanPiece, ReplannedSolution, joined, plan_pieces, plan_references
 from ntgdsl.solution import RobotPlan, SegmentPlan, Solution
 from ntgdsl.solve import solve
@@ -93,7 +93,8 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
                 if s.kind == "action"}
     choices = carried_choices(solution.choices, mission, schedule, mission.mission.temporal_margin)
     planned = resolved_mission(mission, {c.index: c.relation for c in choices}) if choices else mission
-    rem = remaining_mission(planned, segments, pieces, at, dict(states or {}), plan_mission, plan_references(solution))
+    rem = remaining_mission(planned, segments, pieces, at, dict(states or {}), plan_mission, plan_references(solution),
+                            kept_places(solution))
     if rem.mission is None:
         future = None
         label = backend or mission.solver.backend

@@ -23,8 +23,8 @@ from typing import Any, Union
 import numpy as np
 
 from ntgdsl.bspline import SplineBasis, spline_basis
-from ntgdsl.dynamics import MODELS
 from ntgdsl.choices import Choice, resolved_relations
+from ntgdsl.dynamics import MODELS
 from ntgdsl.mission import Mission, Relation
 from ntgdsl.solution import RobotPlan, SegmentPlan, Solution
 from ntgdsl.sqp_result import SqpResult, Status

@@ -236,7 +236,7 @@ def test_a_moved_target_and_a_changed_window(paper):
 def test_an_action_under_way_finishes_where_it_started_when_its_target_moves(paper):
     """Target b moves 15 m while uav2 strikes it (9.0-11.1 s): uav2 finishes its strike in b's old disc (before,
     the re-solve was infeasible: the action's rows wanted the new disc, which it is outside), and uav1's later
-    look at b goes to the new one; the re-solve verifies against its remaining mission."""
+    look at b goes to the new one, also in the re-solve after it; each verifies against its remaining mission."""
     m = paper.mission
     old = next(t for t in m.targets if t.name == "b")
     new = old.model_copy(update={"position": (old.position[0], old.position[1] + 15.0)})
@@ -254,6 +254,13 @@ def test_an_action_under_way_finishes_where_it_started_when_its_target_moves(pap
     assert inside("uav2", segs["uav2"]["strike_b"], old)
     assert inside("uav1", segs["uav1"]["look_b"], new)
     assert not inside("uav1", segs["uav1"]["look_b"], old)
+    # the next re-solve, still in the strike, keeps it at the old place (its plan's mission has b moved already)
+    r2 = ntgdsl.replan(r, 10.6)
+    assert r2.converged and verify(r2.future).ok, str(verify(r2.future))
+    strike = next(s for s in r2.robots()[1].segments if s.name == "strike_b")
+    t = np.linspace(10.6, strike.end, 100)
+    p = r2.sample(t)["uav2"]
+    assert np.all(np.hypot(p["x"] - old.position[0], p["y"] - old.position[1]) <= old.radius + 1e-6)
 
 def test_a_removed_robot_drops_its_relations(paper, caplog):
     """Without uav2, its relation is dropped with a warning and the others are re-planned."""
