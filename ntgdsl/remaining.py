@@ -35,7 +35,7 @@ from ntgdsl.mission import Activity, Mission, Target, Zone
 from ntgdsl.mission_change import relation_text
 from ntgdsl.replanned import AnySolution, PlanPiece, ReplannedSolution
 from ntgdsl.solution import RobotPlan, SegmentPlan
-from ntgdsl.start_state import RobotState, inside_polygon, plan_state, start_for_plan
+from ntgdsl.start_state import RobotState, inside_polygon, into_polygon, plan_state, start_for_plan
 from ntgdsl.temporal import Edge, TemporalNetwork, negative_cycle, network_edges, relation_edges, shortest_paths
 from ntgdsl.timeline import Timeline, build_timeline
 from ntgdsl.transcription import Layout
@@ -222,7 +222,8 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
         spent = at - seg.start + hold
         if seg.kind == "action":
             act = _shift(acts[j], at, spent)
-            was = _place_kept(robot.name, seg, state, targets, plan_mission, (places or {}).get(robot.name), at, notes)
+            was, state = _place_kept(robot.name, seg, state, targets, plan_mission, (places or {}).get(robot.name), at,
+                                     notes)
             if was is not None:
                 extra_targets.append(was)
                 act = act.model_copy(update={"target": was.name})
@@ -340,29 +341,40 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
 
 def _place_kept(robot: str, seg: SegmentPlan, state: RobotState, targets: dict[str, Target],
                 plan_mission: Mission | None, kept: tuple[str, Target] | None, at: float,
-                notes: list[str]) -> Target | None:
+                notes: list[str]) -> tuple[Target | None, RobotState]:
     """The target as the plan had it, for the rest of an action under way at ``at`` whose target has moved away
-    from the robot (it is outside the target's region as it is now, inside the region as it was): the action
-    finishes where it started (``~was:<robot>``), and the target's later visits go to where it is now. None
-    where the action can go on at the target as it is (or the robot is in neither region: the re-solve says
-    so). ``kept``: (activity, target) where the old plan already kept an action there (:func:`kept_places`)."""
+    from the robot (it is outside the target's region as it is now, in or next to the region as it was): the
+    action finishes where it started (``~was:<robot>``), and the target's later visits go to where it is now.
+    A start a noise step (up to 0.1 of the radius) outside the old region is moved into it, as
+    :func:`~ntgdsl.start_state.start_for_plan` does for a target that has not moved. Returns (the target, or None
+    where the action can go on at the target as it is or the robot is in neither region, which the re-solve then
+    reports; the start state). ``kept``: (activity, target) where the old plan already kept an action there
+    (:func:`kept_places`)."""
     if plan_mission is None:
-        return None
+        return None, state
     facets = plan_mission.solver.region_facets
     now = targets.get(seg.target or "")
-    if kept is not None and kept[0] == seg.activity:
-        old = kept[1]
-    else:
-        old = next((t for t in plan_mission.targets if t.name == seg.target), None)
+    again = kept is not None and kept[0] == seg.activity
+    old = (kept[1] if again and kept is not None
+           else next((t for t in plan_mission.targets if t.name == seg.target), None))
     if now is None or old is None or (old.position, old.radius) == (now.position, now.radius):
-        return None
-    if inside_polygon(state.position, now, facets) or not inside_polygon(state.position, old, facets):
-        return None
-    if kept is not None and kept[0] == seg.activity:
-        return old
+        return None, state
+    if inside_polygon(state.position, now, facets):
+        return None, state
+    pos = np.asarray(state.position, dtype=float)
+    q = into_polygon(pos, old, facets)
+    off = float(np.hypot(*(q - pos)))
+    if off > 0.1 * old.radius:
+        return None, state
+    if off > 0.0:
+        notes.append(f"{robot} starts the re-solve at t = {at:.2f} s {off:.3g} m from where it is, inside target "
+                     f"'{now.name}' as it was (its action is under way there)")
+        state = RobotState((float(q[0]), float(q[1])), state.velocity, state.heading, state.hold)
+    if again:
+        return old, state
     notes.append(f"{robot} finishes {seg.name} where it started it: target '{now.name}' moved away from it by "
                  f"t = {at:.2f} s (its later visits go to where it is now)")
-    return old.model_copy(update={"name": f"{WAS}:{robot}"})
+    return old.model_copy(update={"name": f"{WAS}:{robot}"}), state
 
 
 def _into_formations(mission: Mission, robots: list, firsts: dict, at: float, notes: list[str]) -> list:

@@ -104,7 +104,8 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
         radii = near_radius(plan_mission, mission, dict(states or {}), pieces, at) if warm else None
         future = solve(rem.mission, backend, on_iteration, network=rem.network, elapsed=rem.elapsed,
                        v0=rem.v0 if warm else None, reference_durations=rem.reference if warm else None,
-                       first_radius=radii.near if radii else None, first_radius_feasible=radii.feasible if radii else None)
+                       first_radius=radii.near if radii else None,
+                       first_radius_feasible=radii.feasible if radii else None)
         result = future.result
     seg_out, pieces_out = stitch(mission, rem, future, at)
     notes = change.dropped + rem.notes
@@ -122,7 +123,10 @@ def _refuse_user_terms(solution: AnySolution) -> None:
     costs are expressions over the whole plan's variables (a segment's coefficients at tau of the uncut
     segment, sums of its durations), which the remaining mission re-parameterizes; dropping them would plan
     what the user ruled out."""
-    user = getattr(getattr(solution, "transcription", None), "user", None)
+    # a ReplannedSolution's terms are those of its last solve: the original plan itself when it was only wrapped
+    # (as_replanned, postponed), a remaining mission (which never has any) after a re-solve
+    last = solution.future if isinstance(solution, ReplannedSolution) else solution
+    user = getattr(getattr(last, "transcription", None), "user", None)
     if user is None or not (user.constraints or user.cost is not None):
         return
     what = [f"constraint '{c.name}'" for c in user.constraints] + (["a cost"] if user.cost is not None else [])

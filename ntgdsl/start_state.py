@@ -71,10 +71,10 @@ def plan_state(mission: Mission, pieces: list[PlanPiece], at: float) -> RobotSta
 def inside_polygon(p: np.ndarray, target: Target, facets: int) -> bool:
     """Whether ``p`` [m] is in the target's inscribed polygon (to 1e-6 of its radius), where an action's rows
     hold its control points."""
-    return bool(np.array_equal(_into_polygon(np.asarray(p, dtype=float), target, facets), np.asarray(p, dtype=float)))
+    return bool(np.array_equal(into_polygon(np.asarray(p, dtype=float), target, facets), np.asarray(p, dtype=float)))
 
 
-def _into_polygon(p: np.ndarray, target: Target, facets: int) -> np.ndarray:
+def into_polygon(p: np.ndarray, target: Target, facets: int) -> np.ndarray:
     """``p`` [m] moved (little) into the target's inscribed polygon, if it is outside by more than 1e-6 of the
     radius (a plan's own positions, on the polygon to the QP's accuracy, stay as they are)."""
     normals, two_sided = polygon_slabs(facets)
@@ -140,7 +140,7 @@ def start_for_plan(robot: Robot, pieces: list[PlanPiece], seg: SegmentPlan, targ
     notes = []
     if seg.kind == "action" and seg.target in targets:
         tgt = targets[seg.target]
-        q = _into_polygon(pos, tgt, mission.solver.region_facets)
+        q = into_polygon(pos, tgt, mission.solver.region_facets)
         if np.any(q != pos) and np.hypot(*(q - pos)) <= 0.1 * tgt.radius:  # a target moved away: not mended
             notes.append(f"{robot.name} starts the re-solve at t = {at:.2f} s {np.hypot(*(q - pos)):.3g} m from where it "
                          f"is, inside target '{seg.target}' (its action is under way)")

@@ -169,7 +169,6 @@ def test_binding_constraint_changes_the_plan_and_holds():
     assert report["user:bridge"].worst == pytest.approx(0.0, abs=1e-6)
 
 
-
 def test_a_plan_with_python_terms_is_not_re_solved_without_them():
     """ntgdsl.replan of a Model's plan refuses, naming its terms (a re-solve used to drop them silently: the
     bridge's y >= 8 at mid-transit was lost); a Model without terms re-solves as any plan."""
@@ -181,8 +180,11 @@ def test_a_plan_with_python_terms_is_not_re_solved_without_them():
     model.add_cost(cp.square(model.duration("r1", "look") - 3.0))
     sol = model.solve()
     assert sol.converged
-    with pytest.raises(ReplanError, match=r"terms added in Python \(constraint 'bridge', a cost\).*will not drop them"):
-        ntgdsl.replan(sol, 1.0)
+    from ntgdsl.replanned import as_replanned, postponed
+
+    for plan in (sol, as_replanned(sol), postponed(sol, "r1", 0.5, 0.2)):  # wrapped, it is still the Model's plan
+        with pytest.raises(ReplanError, match=r"terms added in Python \(constraint 'bridge', a cost\).*will not drop"):
+            ntgdsl.replan(plan, 1.0)
     plain = Model(mission).solve()
     assert ntgdsl.replan(plain, 1.0).converged
 

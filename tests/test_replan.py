@@ -232,7 +232,6 @@ def test_a_moved_target_and_a_changed_window(paper):
     assert next(s for s in r.robots()[1].segments if s.name == "hold_d").end <= 21.25 + 1e-6
 
 
-
 def test_an_action_under_way_finishes_where_it_started_when_its_target_moves(paper):
     """Target b moves 15 m while uav2 strikes it (9.0-11.1 s): uav2 finishes its strike in b's old disc (before,
     the re-solve was infeasible: the action's rows wanted the new disc, which it is outside), and uav1's later
@@ -254,6 +253,16 @@ def test_an_action_under_way_finishes_where_it_started_when_its_target_moves(pap
     assert inside("uav2", segs["uav2"]["strike_b"], old)
     assert inside("uav1", segs["uav1"]["look_b"], new)
     assert not inside("uav1", segs["uav1"]["look_b"], old)
+    # measured a noise step outside the old disc (0.2 m), uav2 is moved back into it and finishes there too
+    p = paper.sample(np.array([10.0]))["uav2"]
+    d = np.array([p["x"][0] - old.position[0], p["y"][0] - old.position[1]])
+    q = np.asarray(old.position) + d / np.hypot(*d) * (old.radius + 0.2)
+    r_off = ntgdsl.replan(paper, 10.0, moved, states={"uav2": RobotState((float(q[0]), float(q[1])))})
+    assert r_off.converged and verify(r_off.future).ok, str(verify(r_off.future))
+    assert any("inside target 'b' as it was" in n for n in r_off.notes)
+    strike = next(s for s in r_off.robots()[1].segments if s.name == "strike_b")
+    po = r_off.sample(np.linspace(10.0 + 1e-6, strike.end, 100))["uav2"]
+    assert np.all(np.hypot(po["x"] - old.position[0], po["y"] - old.position[1]) <= old.radius + 1e-6)
     # the next re-solve, still in the strike, keeps it at the old place (its plan's mission has b moved already)
     r2 = ntgdsl.replan(r, 10.6)
     assert r2.converged and verify(r2.future).ok, str(verify(r2.future))
@@ -383,7 +392,6 @@ def test_a_resolve_with_nothing_changed_starts_from_a_small_trust_box(paper):
     assert (s["x"][0], s["y"][0]) == pytest.approx(off.position, abs=1e-6)
 
 
-
 def test_a_start_that_holds_every_row_gets_the_smaller_first_box(paper):
     """Sqp.first_radius_feasible is the first QP's radius when the start holds every row (the paper's optimum:
     its box of 0.2 m leaves out more rows than the 1 m of first_radius), first_radius when it does not."""
@@ -429,7 +437,8 @@ def tower() -> ntgdsl.Solution:
 
 
 def schedule(plan) -> dict[str, tuple[float, float]]:
-    return {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in plan.robots() for s in rp.segments if s.kind == "action"}
+    return {f"{rp.name}.{s.activity}": (s.start, s.end)
+            for rp in plan.robots() for s in rp.segments if s.kind == "action"}
 
 
 @pytest.mark.parametrize("at", [0.0, 12.5, 30.0])
@@ -447,7 +456,8 @@ def test_a_disjunctive_statement_keeps_the_order_the_plan_chose(tower, at):
     sched, margin = schedule(r), tower.mission.mission.temporal_margin
     for rel in r.relations:
         assert allen_excess(rel.relation, sched[rel.first], sched[rel.second], margin, rel.min_gap)[0] <= 1e-6, rel
-    again = ntgdsl.replan(r, at + 5.0, r.mission.model_copy(update={"zones": [Zone(name="z", center=(0.0, -500.0), radius=1.0)]}))
+    far = Zone(name="z", center=(0.0, -500.0), radius=1.0)  # a changed world, far from every path
+    again = ntgdsl.replan(r, at + 5.0, r.mission.model_copy(update={"zones": [far]}))
     assert again.converged and again.choices == tower.choices
 
 

@@ -280,7 +280,6 @@ def test_the_popup_threat_example_completes(tmp_path):
     assert "simulation completed" in res.stdout
 
 
-
 def test_a_mission_with_either_order_statements_simulates_to_the_end(tmp_path):
     """shared_tower (each tower visit before or after the others'): every re-solve keeps the order chosen at
     the start, and the last /plan meets one allowed relation of every statement, the same one throughout."""
@@ -295,7 +294,8 @@ def test_a_mission_with_either_order_statements_simulates_to_the_end(tmp_path):
     for _, plan in read_mcap(log).messages_by_topic["/plan"]:
         sched = {f"{r['name']}.{s['activity']}": (s["start"], s["end"]) for r in plan["robots"] for s in r["segments"]
                  if s["kind"] == "action"}
-        orders.append([next((r for r in rel.alternatives if relation_holds(r, sched[rel.first], sched[rel.second], margin)), None)
+        orders.append([next((r for r in rel.alternatives
+                             if relation_holds(r, sched[rel.first], sched[rel.second], margin)), None)
                        for rel in mission.relations])
     assert None not in orders[-1] and all(o == orders[0] for o in orders)
     assert all("choices" in plan for _, plan in read_mcap(log).messages_by_topic["/plan"])
