@@ -82,7 +82,7 @@ def solve(mission: Mission, backend: str | None = None,
         from ntgdsl.branch_and_bound import branch_and_bound
 
         return branch_and_bound(mission, backend, on_iteration,
-                                solve_one=solve if on_iterate is None else functools.partial(solve, on_iterate=on_iterate))
+                                solve_one=functools.partial(solve, user=user, on_iterate=on_iterate))
     name = backend or mission.solver.backend
     qp = make_backend(name, mission.solver.qp_tolerance, mission.solver.time_limit)
     t0 = time.perf_counter()

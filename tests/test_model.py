@@ -188,6 +188,21 @@ def test_a_plan_with_python_terms_is_not_re_solved_without_them():
     plain = Model(mission).solve()
     assert ntgdsl.replan(plain, 1.0).converged
 
+
+def test_python_terms_hold_in_every_choice_of_a_disjunctive_mission():
+    """A mission with an either-order statement is planned by branch and bound; the Model's constraint and cost
+    go into every choice's solve (they were dropped: the plan had no user terms and broke the constraint)."""
+    mission = small.load(small.shared_target_pair)
+    free = Model(mission).solve()
+    y_free = piece(free, "r2", "to_look").position([0.5])[0, 1]
+    model = Model(mission)
+    model.add_constraint(model.position("r2", "to_look", [0.5])[0, 1] >= y_free + 5.0, name="detour")
+    sol = model.solve()
+    assert sol.converged and sol.choices and sol.transcription.user is not None
+    assert piece(sol, "r2", "to_look").position([0.5])[0, 1] >= y_free + 5.0 - 1e-6
+    report = verify(sol)
+    assert report.ok and "user:detour" in report, str(report)
+
 def test_corridor_on_control_points_holds_at_every_instant():
     """An affine bound on every control point of the paper's uav3 transit to c (x - y >= -90 m, which its free path
     breaks near c) holds on the whole path, sampled densely."""
