@@ -46,7 +46,7 @@ from ntgdsl.allen_network import AllenNetwork, allen_network
 from ntgdsl.choices import Choice, Outcome, Search, SearchNode, resolved_mission
 from ntgdsl.errors import NoChoiceSolved, TemporalInconsistency
 from ntgdsl.mission import Mission, SingleIntegratorRobot
-from ntgdsl.solution import Solution
+from ntgdsl.solution import Solution, action_schedule
 from ntgdsl.sqp_result import Status
 from ntgdsl.static_checks import static_problems
 from ntgdsl.temporal import ALLEN_DEFINITIONS, check_temporal
@@ -300,8 +300,7 @@ class _BranchAndBound:
         if not relaxed.converged:
             k = undecided[0]
             return k, list(domains[k]), None
-        sched = {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in relaxed.robots() for s in rp.segments
-                 if s.kind == "action"}
+        sched = action_schedule(relaxed.robots())
         excess: dict[int, list[tuple[float, int, str]]] = {}
         for k in undecided:
             rel = self.mission.relations[k]

@@ -35,7 +35,7 @@ from ntgdsl.mission import Activity, Mission, Target, Zone
 from ntgdsl.mission_change import relation_text
 from ntgdsl.replanned import AnySolution, PlanPiece, ReplannedSolution
 from ntgdsl.solution import RobotPlan, SegmentPlan
-from ntgdsl.start_state import RobotState, inside_polygon, into_polygon, plan_state, start_for_plan
+from ntgdsl.start_state import RobotState, inside_polygon, nudged_into, plan_state, start_for_plan
 from ntgdsl.temporal import Edge, TemporalNetwork, negative_cycle, network_edges, relation_edges, shortest_paths
 from ntgdsl.timeline import Timeline, build_timeline
 from ntgdsl.transcription import Layout
@@ -345,8 +345,8 @@ def _place_kept(robot: str, seg: SegmentPlan, state: RobotState, targets: dict[s
     """The target as the plan had it, for the rest of an action under way at ``at`` whose target has moved away
     from the robot (it is outside the target's region as it is now, in or next to the region as it was): the
     action finishes where it started (``~was:<robot>``), and the target's later visits go to where it is now.
-    A start a noise step (up to 0.1 of the radius) outside the old region is moved into it, as
-    :func:`~ntgdsl.start_state.start_for_plan` does for a target that has not moved. Returns (the target, or None
+    A start a noise step (:data:`~ntgdsl.start_state.NUDGE` of the radius) outside the old region is moved into
+    it, as :func:`~ntgdsl.start_state.start_for_plan` does for a target that has not moved. Returns (the target, or None
     where the action can go on at the target as it is or the robot is in neither region, which the re-solve then
     reports; the start state). ``kept``: (activity, target) where the old plan already kept an action there
     (:func:`kept_places`)."""
@@ -362,10 +362,10 @@ def _place_kept(robot: str, seg: SegmentPlan, state: RobotState, targets: dict[s
     if inside_polygon(state.position, now, facets):
         return None, state
     pos = np.asarray(state.position, dtype=float)
-    q = into_polygon(pos, old, facets)
-    off = float(np.hypot(*(q - pos)))
-    if off > 0.1 * old.radius:
+    q = nudged_into(pos, old, facets)
+    if q is None:
         return None, state
+    off = float(np.hypot(*(q - pos)))
     if off > 0.0:
         notes.append(f"{robot} starts the re-solve at t = {at:.2f} s {off:.3g} m from where it is, inside target "
                      f"'{now.name}' as it was (its action is under way there)")

@@ -26,7 +26,7 @@ from ntgdsl.mission import Mission
 from ntgdsl.mission_change import check_change
 from ntgdsl.remaining import Remaining, kept_places, remaining_mission
 from ntgdsl.replanned import AnySolution, PlanPiece, ReplannedSolution, joined, plan_pieces, plan_references
-from ntgdsl.solution import RobotPlan, SegmentPlan, Solution
+from ntgdsl.solution import RobotPlan, SegmentPlan, Solution, action_schedule
 from ntgdsl.solve import solve
 from ntgdsl.sqp_result import Iteration, SqpResult, Status
 from ntgdsl.start_state import RobotState, plan_state
@@ -89,9 +89,8 @@ def replan(solution: AnySolution, at: float, mission: Mission | None = None,
     pieces = dict(zip([r.name for r in plan_mission.robots], plan_pieces(solution)))
     # a disjunctive statement keeps the relation the plan chose: the re-solve plans the remaining mission
     # with it written in (re-deciding the order is a new branch and bound, not a real-time re-solve)
-    schedule = {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in segments.values() for s in rp.segments
-                if s.kind == "action"}
-    choices = carried_choices(solution.choices, mission, schedule, mission.mission.temporal_margin)
+    choices = carried_choices(solution.choices, mission, action_schedule(segments.values()),
+                              mission.mission.temporal_margin)
     planned = resolved_mission(mission, {c.index: c.relation for c in choices}) if choices else mission
     rem = remaining_mission(planned, segments, pieces, at, dict(states or {}), plan_mission, plan_references(solution),
                             kept_places(solution))

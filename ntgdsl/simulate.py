@@ -40,6 +40,7 @@ from ntgdsl.events import Event, apply_event
 from ntgdsl.mission import Mission
 from ntgdsl.replan import replan
 from ntgdsl.replanned import AnySolution, postponed
+from ntgdsl.solution import action_schedule
 from ntgdsl.solve import solve
 from ntgdsl.start_state import RobotState
 from ntgdsl.verify.allen import allen_excess
@@ -440,8 +441,7 @@ def _verdict(sim: Simulation, loop: _Loop, ok: bool) -> None:
         out.append(f"{who} did not finish: it stopped because {why}")
     plan = sim.plan if sim.plans else None
     if plan is not None:
-        sched = {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in plan.robots() for s in rp.segments
-                 if s.kind == "action"}
+        sched = action_schedule(plan.robots())
         margin = plan.mission.mission.temporal_margin
         for rel in plan.relations:
             e, what = allen_excess(rel.relation, sched[rel.first], sched[rel.second], margin, rel.min_gap)

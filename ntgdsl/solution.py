@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,6 +38,11 @@ class RobotPlan:
 
     name: str
     segments: tuple[SegmentPlan, ...]
+
+
+def action_schedule(robots: Iterable[RobotPlan]) -> dict[str, tuple[float, float]]:
+    """``robot.activity`` -> (start, end) [s] of every action segment of the robots' plans."""
+    return {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in robots for s in rp.segments if s.kind == "action"}
 
 
 @dataclass

@@ -74,6 +74,19 @@ def inside_polygon(p: np.ndarray, target: Target, facets: int) -> bool:
     return bool(np.array_equal(into_polygon(np.asarray(p, dtype=float), target, facets), np.asarray(p, dtype=float)))
 
 
+NUDGE = 0.1
+"""Largest move [fraction of the target's radius] of a start into the region of its action under way: a noise
+step; a robot further out is not moved (its target moved away, or it was pushed off)."""
+
+
+def nudged_into(p: np.ndarray, target: Target, facets: int) -> np.ndarray | None:
+    """``p`` [m] moved into the target's inscribed polygon if it is at most :data:`NUDGE` of the radius outside
+    (``p`` itself when inside), else None."""
+    p = np.asarray(p, dtype=float)
+    q = into_polygon(p, target, facets)
+    return q if float(np.hypot(*(q - p))) <= NUDGE * target.radius else None
+
+
 def into_polygon(p: np.ndarray, target: Target, facets: int) -> np.ndarray:
     """``p`` [m] moved (little) into the target's inscribed polygon, if it is outside by more than 1e-6 of the
     radius (a plan's own positions, on the polygon to the QP's accuracy, stay as they are)."""
@@ -140,8 +153,8 @@ def start_for_plan(robot: Robot, pieces: list[PlanPiece], seg: SegmentPlan, targ
     notes = []
     if seg.kind == "action" and seg.target in targets:
         tgt = targets[seg.target]
-        q = into_polygon(pos, tgt, mission.solver.region_facets)
-        if np.any(q != pos) and np.hypot(*(q - pos)) <= 0.1 * tgt.radius:  # a target moved away: not mended
+        q = nudged_into(pos, tgt, mission.solver.region_facets)
+        if q is not None and np.any(q != pos):
             notes.append(f"{robot.name} starts the re-solve at t = {at:.2f} s {np.hypot(*(q - pos)):.3g} m from where it "
                          f"is, inside target '{seg.target}' (its action is under way)")
             pos = q
