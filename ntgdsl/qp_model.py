@@ -123,12 +123,15 @@ class QPModel:
         self._diag = H.indptr[1:] - 1
         assert np.array_equal(H.indices[self._diag], np.arange(L.n)), "Hessian pattern lacks its diagonal"
 
-    def rows(self, v: np.ndarray, vals: list, radius: float, timing: float = 1.0) -> Rows:
+    def rows(self, v: np.ndarray, vals: list, radius: float, timing: float = 1.0,
+             last_step: np.ndarray | None = None) -> Rows:
         """Screened (and thinned) nonlinear rows at v, linearized; the screen widens with the trust radius.
 
-        ``vals`` are every term's (ids, values) at v; ``timing`` the separation's timing allowance.
+        ``vals`` are every term's (ids, values) at v; ``timing`` the separation's timing allowance; ``last_step``
+        the step that led to v (:attr:`StepBox.last_step`).
         """
-        box = StepBox(radius, radius * float(self.scale[self.tr.layout.T_slice].max(initial=0.0)), timing)
+        box = StepBox(radius, radius * float(self.scale[self.tr.layout.T_slice].max(initial=0.0)), timing,
+                      last_step)
         rows, cols, data, cs, owners, parts, counts = [], [], [], [], [], [], []
         off = n_ids = 0
         for ti, (term, (ids, c)) in enumerate(zip(self.tr.terms, vals)):

@@ -103,14 +103,17 @@ class Sqp:
         return qp, self.model.kinds(rows)
 
     # --------------------------------------------------------------- evaluation
-    def violation_terms(self, v: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-        """(ids, values) of every nonlinear row of every term."""
-        return [t.values(v) for t in self.tr.terms]
+    def violation_terms(self, v: np.ndarray, radius: float | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(ids, values) of every nonlinear row of every term; with ``radius`` [m], a term may leave out rows too
+        far from active for the screen of a QP at up to twice that radius (the next QP's at most)."""
+        if radius is None:
+            return [t.values(v) for t in self.tr.terms]
+        return [t.values_within(v, 1.1 * t.screen_distance(2.0 * radius)) for t in self.tr.terms]
 
-    def merit(self, v: np.ndarray, mu: float) -> tuple[float, float, float, list]:
-        """(merit, cost, l1 violation, per-term values) at v."""
+    def merit(self, v: np.ndarray, mu: float, radius: float | None = None) -> tuple[float, float, float, list]:
+        """(merit, cost, l1 violation, per-term values) at v (``radius``: :meth:`violation_terms`)."""
         J = self.tr.cost(v)
-        vals = self.violation_terms(v)
+        vals = self.violation_terms(v, radius)
         V = sum(float(np.maximum(c, 0) @ t.weights(v, ids)) for t, (ids, c) in zip(self.tr.terms, vals))
         V += self.tr.linear_violation(v)
         return J + mu * V, J, V, vals
@@ -182,12 +185,13 @@ class Sqp:
             if failed:
                 return self._finish(failed[0], v, mu, history, t_start, failed[1])
             projected = True
-        phi, J, V, vals = self.merit(v, mu)
+        phi, J, V, vals = self.merit(v, mu, radius)
         feasible = self.max_violation(vals) <= self.feasibility_tolerance
         if (self.first_radius_feasible is not None and feasible
                 and self.tr.linear_violation(v) <= self.feasibility_tolerance):
             radius = self.first_radius_feasible
         x_prev = None
+        last_d = None  # the last accepted step
         build_t = qp_t = 0.0
         qp_iters = 0
         fails = 0
@@ -200,7 +204,7 @@ class Sqp:
                 status, message = Status.TIME_LIMIT, f"time limit {s.time_limit:g} s reached"
                 break
             tb = time.perf_counter()
-            rows = self.model.rows(v, vals, radius, self.timing)
+            rows = self.model.rows(v, vals, radius, self.timing, last_d)
             qp, J0, g = self.model.assemble(v, mu, radius, rows)
             tb = time.perf_counter() - tb
             try:
@@ -230,7 +234,7 @@ class Sqp:
                         projected = True
                     else:
                         v = self._restore(v)
-                    phi, J, V, vals = self.merit(v, mu)
+                    phi, J, V, vals = self.merit(v, mu, radius)
                 else:
                     radius *= 0.5
                 continue
@@ -248,7 +252,7 @@ class Sqp:
             model = J + g @ d + 0.5 * dHd + float(self.model.row_penalty @ rows.violation(lin)) + max(rest, 0.0)
             predicted = phi - model
             v_try = v + d
-            phi_t, J_t, V_t, vals_t = self.merit(v_try, mu)
+            phi_t, J_t, V_t, vals_t = self.merit(v_try, mu, radius)
             actual = phi - phi_t
             ratio = actual / predicted if predicted > 0 else (1.0 if actual >= 0 else -1.0)
             step = float(np.max(np.abs(d) / self.model.scale)) if n else 0.0
@@ -265,7 +269,7 @@ class Sqp:
                     build_t += res2.setup_time
                     qp_iters += res2.iterations
                     v2 = v + d2
-                    phi2, J2, V2, vals2 = self.merit(v2, mu)
+                    phi2, J2, V2, vals2 = self.merit(v2, mu, radius)
                     ratio2 = (phi - phi2) / predicted
                     if ratio2 > ratio and not self.model.grow_sticky(rows, vals, vals2):
                         d, res, v_try, phi_t, J_t, V_t, vals_t = d2, res2, v2, phi2, J2, V2, vals2
@@ -281,12 +285,12 @@ class Sqp:
                 self.timing = min(1.0, max(4.0 * self.timing, 1.0 / 16.0))
             if accepted:
                 v, phi, J, V, vals = v_try, phi_t, J_t, V_t, vals_t
-                x_prev = x_scaled
+                x_prev, last_d = x_scaled, d
                 if self.tr.linear_violation(v) > self.polish_above * self.feasibility_tolerance:
                     # an inexact QP (ADMM) left v off its hard rows: on them again before the next QP, whose
                     # box may be too small to mend it (OSQP then called QPs with slacks infeasible)
                     v = self._restore(v)
-                    phi, J, V, vals = self.merit(v, mu)
+                    phi, J, V, vals = self.merit(v, mu, radius)
                 if ratio > self.eta_good and step > 0.9 * radius:
                     radius = min(2.0 * radius, 4.0 * self.trust_radius)
                 elif step < 0.25 * radius:
@@ -311,8 +315,20 @@ class Sqp:
                                f"the last {self.stall_steps} steps")
                     break
                 if stalled and not polish:
-                    # first-order contact models leave each step a little infeasible (mm): polish with the
+                    # first-order contact models leave each step a little infeasible (mm): one exact projection
+                    # onto the rows' linearizations mends that to second order (the cost moves by the same
+                    # mm; 24-robot swap: 23 -> 21 iterations, same cost); where it does not, polish with the
                     # conservative model, whose steps keep every modelled row
+                    v_p = self.polish(v, vals)
+                    if v_p is not v:
+                        phi_p, J_p, V_p, vals_p = self.merit(v_p, mu, radius)
+                        if (max(self.max_violation(vals_p), self.tr.linear_violation(v_p)) <= self.feasibility_tolerance
+                                and phi_p <= phi + self.stall_tolerance * max(1.0, abs(phi))):
+                            v, phi, J, V, vals = v_p, phi_p, J_p, V_p, vals_p
+                            status = Status.CONVERGED
+                            message = (f"converged: the cost fell by less than {self.stall_tolerance:g} (relative) over "
+                                       f"the last {self.stall_steps} steps")
+                            break
                     polish, self.timing = True, 1.0
                     progress = [(phi, feasible)]
             if small and not new_rows:
@@ -321,7 +337,7 @@ class Sqp:
                     break
                 if float(slack.sum()) > self.feasibility_tolerance and mu < mu_max:
                     mu = min(mu * 10.0, mu_max)
-                    phi, J, V, vals = self.merit(v, mu)
+                    phi, J, V, vals = self.merit(v, mu, radius)
                     progress = [(phi, feasible)]  # merits under another penalty do not compare
                     continue
                 if mu >= mu_max or float(slack.sum()) > self.feasibility_tolerance:
@@ -335,7 +351,7 @@ class Sqp:
     def _second_order_correction(self, qp: QP, rows: Rows, v: np.ndarray, d: np.ndarray, x0):
         c_new = []
         for term, ids in rows.parts:
-            all_ids, all_c = term.values(v + d)
+            all_ids, all_c = term.values_within(v + d, 0.0)  # the trial's merit evaluated them; the rest directly
             pos = np.searchsorted(all_ids, ids)
             found = (pos < len(all_ids)) & (all_ids[np.minimum(pos, len(all_ids) - 1)] == ids)
             c = np.empty(len(ids))

@@ -239,6 +239,69 @@ def test_separation_model_bounds_every_row_over_any_feasible_step(name, seed):
     assert np.min(model - true) < 5.0
 
 
+def _qp_rows(lin, n: int) -> np.ndarray:
+    """Every QP row of a linearization, dense (QP rows, n)."""
+    J = np.zeros((len(lin.owner), n))
+    np.add.at(J, (lin.row, lin.col), lin.val)
+    return J
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_split_rows_are_a_share_of_the_coupled_row_each(seed):
+    """A split id's rows (a dense QP's rows far from active) each touch one robot's coefficients, and for some
+    share theta in [0.1, 0.9], theta times p's row plus (1 - theta) times q's is the coupled row: q's rows take
+    nothing of a step of p's coefficients and p's nothing of q's, and the two shares of one id add up to 1.
+    So the largest of an id's rows bounds its coupled model from above over any step (the split is an inner
+    approximation), with the same value at the iterate."""
+    from ntgdsl.sqp import Sqp
+
+    tr = tr_of("paper")
+    term = _terms(tr, "separation")
+    n, nc = tr.layout.n, tr.layout.T_slice.start
+    v = Sqp(tr).project(random_point(tr, seed))
+    ids, c = term.values(v)
+    ids = ids[c > -30.0]
+    rng = np.random.default_rng(seed)
+    box = StepBox(5.0, 1.0, timing=0.25, last_step=rng.normal(0.0, 1.0, n))
+    coupled = term.linearize(v, ids, box)
+    assert len(coupled.owner) <= 2 * len(ids)  # three robots: not a dense QP, nothing split
+    term.dense_pairs, term.couple_within = 0.0, -np.inf  # split every row (of this shared transcription: undone)
+    try:
+        split = term.linearize(v, ids, box)
+    finally:
+        del term.dense_pairs, term.couple_within
+    Jc, Js = _qp_rows(coupled, n), _qp_rows(split, n)
+    p_cols = 2 * tr.basis.n_coefficients
+    robot_cols = []
+    for segs in tr.timeline.robot_segments:
+        cols = np.zeros(n, bool)
+        for g in segs:
+            cols[g * p_cols:(g + 1) * p_cols] = True
+        robot_cols.append(cols)
+    first = np.unique(split.owner, return_index=True)[1]  # each id's first QP row: p's
+    geo = term._geometry(v, ids)
+    for i in range(len(ids)):
+        pc, qc = robot_cols[geo["p"][i]], robot_cols[geo["q"][i]]
+        p_row = Js[first[i]]
+        q_rows = [r for r in np.flatnonzero(split.owner == i) if r != first[i]]
+        assert q_rows and not np.any(p_row[qc]) and not any(np.any(Js[r][pc]) for r in q_rows)
+        assert np.all(Js[q_rows][:, :nc][:, ~qc[:nc]] == 0) and not np.any(p_row[:nc][~pc[:nc]])
+        a = Jc[np.flatnonzero(coupled.owner == i)[0]]
+        theta = (a[pc] @ a[pc]) / (p_row[pc] @ a[pc])
+        for r in q_rows:
+            assert (a[qc] @ a[qc]) / (Js[r][qc] @ a[qc]) == pytest.approx(1.0 - theta, rel=1e-9)
+        assert 0.1 - 1e-12 <= theta <= 0.9 + 1e-12
+    for _ in range(20):
+        d = rng.normal(0.0, 3.0, n)
+        d[nc:] = rng.normal(0.0, 0.3, n - nc)
+        mc = np.full(len(ids), -np.inf)
+        ms = np.full(len(ids), -np.inf)
+        np.maximum.at(mc, coupled.owner, coupled.value[coupled.owner] + Jc @ d)
+        np.maximum.at(ms, split.owner, split.value[split.owner] + Js @ d)
+        assert np.all(ms >= mc - 1e-9), float(np.max(mc - ms))
+    np.testing.assert_array_equal(split.value, coupled.value)
+
+
 def test_separation_values_by_hand():
     """Row values are d + margin - |p_p(t) - p_q(t)| at the sample times t of the pair's primary p, with q
     wherever it is at t, then at H_p + offsets while q still moves (tests/separation_reference.py states the

@@ -52,6 +52,39 @@ def test_eight_robot_swap_converges_in_few_iterations() -> None:
     assert report.ok and report.max_violation == 0.0, str(report)
 
 
+def _robots_per_separation_row(tr, qp, kinds) -> np.ndarray:
+    """How many robots' coefficients each separation row of a QP touches."""
+    A = qp.A.tocsr()[np.flatnonzero(np.array(kinds) == "separation")]
+    p = 2 * tr.basis.n_coefficients
+    robot_of_col = np.full(qp.n, -1)
+    for g, seg in enumerate(tr.timeline.segments):
+        robot_of_col[g * p:(g + 1) * p] = seg.robot_index
+    counts = []
+    for r in range(A.shape[0]):
+        robots = robot_of_col[A.indices[A.indptr[r]:A.indptr[r + 1]]]
+        counts.append(len(np.unique(robots[robots >= 0])))
+    return np.array(counts)
+
+
+def test_a_dense_qp_splits_its_far_rows_robot_by_robot() -> None:
+    """24 robots crossing the centre: the first QP's separation rows couple more than 6 pairs per robot, so rows
+    far from active touch one robot each and rows near active (the jam at the centre) both robots; the plan
+    of 16 such robots (dense from its fourth QP) converges in few iterations and the independent checker finds
+    no violation at any instant. Eight robots (28 pairs) stay below the density: every separation row couples
+    its two robots."""
+    for n, dense in ((8, False), (24, True)):
+        tr = ntgdsl.transcribe(scenarios.swap(n))
+        qp, kinds = Sqp(tr).build_qp(initial_guess(tr))
+        robots = _robots_per_separation_row(tr, qp, kinds)
+        assert np.all(robots >= 1)
+        assert np.any(robots == 1) == dense and np.any(robots == 2), (n, np.bincount(robots))
+    sol = ntgdsl.solve(scenarios.swap(16))
+    assert sol.converged, sol.result.message
+    assert sol.iterations <= 25, sol.iterations
+    report = verify(sol)
+    assert report.ok and report.max_violation == 0.0, str(report)
+
+
 @st.composite
 def scenes(draw):
     """3 to 6 single integrators in a 60 m square with one or two random targets each (separation 3 m)."""
@@ -101,6 +134,13 @@ def test_broad_phase_never_drops_a_pair_that_comes_close(scene) -> None:
         term._cache = None
     assert set(ids) <= set(all_ids)
     assert set(all_ids[all_c > -term.far]) <= set(ids)
+    # an SQP's merit asks only for rows near active: every row above -within is there, with its value
+    for within in (0.5, 3.0):
+        term._cache = None
+        near_ids, near_c = term.values_within(v, within)
+        assert set(all_ids[all_c > -within]) <= set(near_ids) <= set(all_ids)
+        np.testing.assert_allclose(near_c, all_c[np.searchsorted(all_ids, near_ids)], rtol=0, atol=1e-12)
+    term._cache = None
     # brute force: at every close encounter both samples of the pair around it are kept
     sol = ntgdsl.Solution(mission, tr, dataclasses.replace(_empty_result(), v=v), 0.0)
     trajs = trajectories(sol)

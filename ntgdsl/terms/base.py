@@ -26,6 +26,8 @@ class StepBox(NamedTuple):
     """Half-width for every duration [s]."""
     timing: float = 1.0
     """How much of its speed bound a term's model keeps against changes of relative timing (0: none)."""
+    last_step: np.ndarray | None = None
+    """The step that led to the iterate (None: none yet), for a model that follows how the variables moved."""
 
 
 @dataclass
@@ -107,6 +109,12 @@ class Term(ABC):
         A term may leave out rows it knows to be below ``-screen_distance(inf)``: they are satisfied (no
         merit) and too far from active to enter a QP.
         """
+
+    def values_within(self, v: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`values`, of which rows known to be below ``-within`` [m] may be left out: they are satisfied, and
+        too far from active for a QP whose screen reaches less than ``within``. A term that can tell them
+        cheaply evaluates fewer rows (separation: pairs far apart at the time)."""
+        return self.values(v)
 
     @abstractmethod
     def linearize(self, v: np.ndarray, ids: np.ndarray, box: StepBox | None = None) -> Linearization:

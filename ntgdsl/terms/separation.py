@@ -132,6 +132,14 @@ class SeparationTerm(Term):
 
     kind: ClassVar[str] = "separation"
 
+    dense_pairs = 6.0
+    """Pairs per robot with rows in one QP above which the QP is dense: each coupled pair joins two robots' blocks
+    of the KKT system, and with nearly every pair coupled (32 robots crossing the centre: 386 pairs) its
+    factorization costs 30x the uncoupled one's."""
+    couple_within = 2.0
+    """In a dense QP, rows further than this from active [m for 100 m legs] are split robot by robot
+    (:meth:`_rows`)."""
+
     def __init__(self, tr, distance: float, sign: float = 1.0) -> None:
         super().__init__(tr)
         self.sign = sign
@@ -175,33 +183,36 @@ class SeparationTerm(Term):
     def _horizons(self, T: np.ndarray) -> np.ndarray:
         return np.add.reduceat(T[self._gids], self._first) if len(self._gids) else np.zeros(0)
 
-    def _all_ids(self, v) -> np.ndarray:
-        """Ids of every row not known to be below -far (the broad phase, :meth:`_near`)."""
+    def _all_ids(self, v, far: float) -> np.ndarray:
+        """Ids of every row not known to be below -far [m] (the broad phase, :meth:`_near`)."""
         T = v[self.tr.layout.T_slice]
         H = self._horizons(T)
         counts = self._KA + parked_count(H[self._q] - H[self._p], self.dt)
-        pair = np.repeat(np.arange(len(self.pairs)), counts)
+        near, dc = self._near(v, T, H, far)
+        pairs = np.arange(len(self.pairs)) if near is None else np.flatnonzero(near.any(axis=1))
+        counts = counts[pairs]
+        pair = np.repeat(pairs, counts)
         first = np.cumsum(counts) - counts
         k = np.arange(counts.sum()) - np.repeat(first, counts)
-        near, dc = self._near(v, T, H)
         if near is None:
             return pair * _BIG + k
-        # each row's time: a fixed sample of p, or p's end plus a parked offset
-        p = self._p[pair]
-        fixed = k < self._KA[pair]
-        idx = self._offs[p] + np.minimum(k, self._KA[pair] - 1)
-        seg = self._seg[idx]
+        # each row's time: a fixed sample of p (every robot's samples timed once), or p's end plus a parked offset
         seg_T = T[self._gids]
         ends = np.cumsum(seg_T)
         seg_start = np.empty(len(T))
         seg_start[self._gids] = ends - seg_T - np.repeat(np.r_[0.0, ends[self._first[1:] - 1]], self._nseg)
-        t = np.where(fixed, seg_start[seg] + self._tau[idx] * T[seg],
-                     H[p] + parked_offsets(k - self._KA[pair] + 1, self.dt))
-        cell = np.clip((t / dc).astype(int), 0, near.shape[1] - 1)
+        last = near.shape[1] - 1
+        cell_s = np.clip(((seg_start[self._seg] + self._tau * T[self._seg]) / dc).astype(int), 0, last)
+        p = self._p[pair]
+        KA = self._KA[pair]
+        fixed = k < KA
+        t_parked = H[p] + parked_offsets(np.maximum(k - KA + 1, 0), self.dt)
+        cell = np.where(fixed, cell_s[self._offs[p] + np.minimum(k, KA - 1)],
+                        np.clip((t_parked / dc).astype(int), 0, last))
         keep = near[pair, cell]
         return (pair * _BIG + k)[keep]
 
-    def _near(self, v, T, H) -> tuple[np.ndarray | None, float]:
+    def _near(self, v, T, H, far: float) -> tuple[np.ndarray | None, float]:
         """Broad phase: per pair and coarse time cell of length dc [s], whether a row there may be above
         -far. All robots on a coarse grid t_c = c dc; on [t_c, t_c+1] the distance is at least
         (D_c + D_c+1 - (v_p + v_q) dc) / 2 and at most (D_c + D_c+1 + (v_p + v_q) dc) / 2 (each robot
@@ -216,10 +227,13 @@ class SeparationTerm(Term):
         D = np.hypot(d[..., 0], d[..., 1])
         vpq = (self.tr.speed[self._p] + self.tr.speed[self._q])[:, None]
         lo, hi = (D[:, :-1] + D[:, 1:] - vpq * dc) / 2, (D[:, :-1] + D[:, 1:] + vpq * dc) / 2
-        margin = vpq * dc  # larger than any sampling margin (samples are at least rate per second apart)
+        # the largest sampling margin of any row at these durations: half of v_p + v_q times the longest gap of
+        # a fixed sample, or of v_q times a parked step (at most dt)
+        gaps = (self._mcoef * np.where(self._mseg >= 0, T[np.maximum(self._mseg, 0)], 0.0)).sum(axis=1) + self._mconst
+        margin = 0.5 * vpq * max(float(gaps.max(initial=0.0)), self.dt)
         if self.sign > 0:  # c = d + margin - dist > -far needs dist < d + margin + far
-            return lo < self.distance + margin + self.far, dc
-        return hi > self.distance - margin - self.far, dc  # range: c = dist - (R - margin) > -far
+            return lo < self.distance + margin + far, dc
+        return hi > self.distance - margin - far, dc  # range: c = dist - (R - margin) > -far
 
     def _geometry(self, v, ids) -> dict[str, np.ndarray]:
         """Everything about rows ``ids`` at v: both robots' segment, tau and position, the time, the margin."""
@@ -258,13 +272,16 @@ class SeparationTerm(Term):
                     seg_q=seg_q, loc_q=loc_q, tau_q=tau_q, parked_q=parked_q, d=pp - pq,
                     uq=np.where(parked_q[:, None], 0.0, dq / T[seg_q][:, None]), margin=margin, vpq=vpq)
 
-    def _at(self, v) -> tuple[np.ndarray, dict]:
+    def _at(self, v, far: float | None = None) -> tuple[np.ndarray, dict]:
+        """Ids of the rows not known to be below -far [m] (None: any the cache has at v, else :attr:`far`), and
+        their geometry; the last call's are kept (one evaluation for the merit, the screen and the QP)."""
         c = self._cache
-        if c is not None and np.array_equal(c[0], v):
-            return c[1], c[2]
-        ids = self._all_ids(v)
+        if c is not None and np.array_equal(c[0], v) and (far is None or c[1] >= min(far, self.far)):
+            return c[2], c[3]
+        far = self.far if far is None else min(far, self.far)
+        ids = self._all_ids(v, far)
         geo = self._geometry(v, ids)
-        self._cache = (v.copy(), ids, geo)
+        self._cache = (v.copy(), far, ids, geo)
         return ids, geo
 
     def _value(self, geo) -> np.ndarray:
@@ -273,9 +290,12 @@ class SeparationTerm(Term):
 
     # ------------------------------------------------------------------ Term interface
     def values(self, v):
+        return self.values_within(v, self.far)
+
+    def values_within(self, v, within):
         if not self.pairs:
             return np.zeros(0, int), np.zeros(0)
-        ids, geo = self._at(v)
+        ids, geo = self._at(v, within)
         return ids, self._value(geo)
 
     def weights(self, v, ids):
@@ -319,7 +339,8 @@ class SeparationTerm(Term):
         the grid let happen. With timing 0 it is the exact first-order model, whose contacts do not
         resist changes of timing (the speed bound alone made them: a long tail). The SQP lowers the
         timing after good steps and raises it after a bad one. A parked q stays where it is: only
-        ``v_q max(0, H_q' - t_a')`` counts.
+        ``v_q max(0, H_q' - t_a')`` counts. In a dense QP, rows far from active are split robot by robot
+        (:meth:`_split_rows`, :meth:`_rows`).
         """
         L, p = self.tr.layout, self.tr.basis.n_coefficients
         ids = np.asarray(ids, dtype=int)
@@ -380,14 +401,63 @@ class SeparationTerm(Term):
         spread = (s_plus - s_minus) * reach
         tiny = 1e-5 * self.tr.length_scale  # 1 mm for 100 m legs
         has_B = spread > (0.0 if box is None or not np.isfinite(box.durations) else tiny / max(box.durations, 1e-300))
-        rows_B = n + np.cumsum(has_B) - 1
-        on_A = s_plus[cr] != 0
-        on_B = has_B[cr]
-        shared = has_B[base_r]
-        r_all = [base_r, cr[on_A], rows_B[base_r[shared]], rows_B[cr[on_B]]]
-        c_all = [base_c, ccol[on_A], base_c[shared], ccol[on_B]]
-        v_all = [base_v, s_plus[cr[on_A]] * cv[on_A], base_v[shared], s_minus[cr[on_B]] * cv[on_B]]
-        group = np.concatenate([np.arange(n), np.flatnonzero(has_B)])
+        is_q = np.zeros(len(base_r), bool)  # the second block of base entries: q's coefficients
+        is_q[len(rr[0]):len(rr[0]) + len(rr[1])] = True
+        split = self._split_rows(ids, value, box)
+        share = np.full(n, 0.5)
+        if split.any() and box.last_step is not None:
+            # the clearance is shared as the two robots moved towards each other in the last step
+            moved = base_v * box.last_step[base_c] * (base_c < T0)
+            mp = np.abs(np.bincount(base_r[~is_q], moved[~is_q], minlength=n))
+            mq = np.abs(np.bincount(base_r[is_q], moved[is_q], minlength=n))
+            share = np.where(mp + mq > 1e-9, np.clip(mp / np.maximum(mp + mq, 1e-300), 0.1, 0.9), 0.5)
+        return self._rows(ids, value, (base_r, base_c, base_v, is_q), (cr, ccol, cv), s_plus, s_minus, has_B,
+                          split, share)
+
+    def _split_rows(self, ids: np.ndarray, value: np.ndarray, box) -> np.ndarray:
+        """Which rows the QP splits robot by robot: in a QP whose rows couple more than :attr:`dense_pairs` pairs
+        per robot, those further than :attr:`couple_within` from active; none otherwise, and none without a box
+        (the polish, the checker's models). Rows near active stay coupled: a split contact could not slide."""
+        if box is None or len(np.unique(ids // _BIG)) <= self.dense_pairs * len(self._nseg):
+            return np.zeros(len(ids), bool)
+        return value < -self.couple_within * self.tr.length_scale / 100.0
+
+    @staticmethod
+    def _rows(ids, value, base, clocks, s_plus, s_minus, has_B, split, share) -> Linearization:
+        r"""The QP rows of ``ids``: coupled, or split robot by robot where ``split``.
+
+        A coupled id has the row ``c + a_p dC_p + m dT + a_q dC_q + s_+ dt <= 0`` and, where ``has_B``, the
+        same with s_-. A split id with p's share theta of the clearance has
+        ``c + (a_p dC_p + m dT) / theta <= 0`` and ``c + (a_q dC_q + s dt) / (1 - theta) <= 0`` for each s:
+        theta times p's row plus 1 - theta times one of q's is the coupled row, so holding them holds it (each
+        robot kept on its side of a plane between the two samples: a linear safe corridor), and the id's
+        modelled violation, the largest of its rows', is at least the coupled one's, the same at the
+        iterate. p's row touches p's coefficients and durations, q's rows q's coefficients and the clocks'
+        durations: a split pair does not join the two robots' coefficients in the KKT system.
+        """
+        base_r, base_c, base_v, is_q = base
+        cr, ccol, cv = clocks
+        n = len(ids)
+        coupled = ~split
+        second = (coupled & has_B) | split  # row B of a coupled id, q's row of a split one
+        third = split & has_B  # q's row with s_- of a split id
+        r1 = np.arange(n)
+        r2 = n + np.cumsum(second) - 1
+        r3 = n + int(second.sum()) + np.cumsum(third) - 1
+        wp = np.where(split, 1.0 / share, 1.0)  # the factor of p's row
+        wq = np.where(split, 1.0 / (1.0 - share), 1.0)  # and of q's
+        plus = s_plus[cr] != 0
+        to1 = coupled[base_r] | ~is_q
+        to2 = (coupled & has_B)[base_r] | (split[base_r] & is_q)
+        to3 = third[base_r] & is_q
+        dt1, dt2 = plus & coupled[cr], plus & split[cr]  # the s_+ entries: row A, or q's row
+        dtB2, dtB3 = (coupled & has_B)[cr], third[cr]  # the s_- entries: row B, or q's second row
+        sp_, sm = s_plus[cr] * cv, s_minus[cr] * cv
+        r_all = [r1[base_r[to1]], r2[base_r[to2]], r3[base_r[to3]], r1[cr[dt1]], r2[cr[dt2]], r2[cr[dtB2]], r3[cr[dtB3]]]
+        c_all = [base_c[to1], base_c[to2], base_c[to3], ccol[dt1], ccol[dt2], ccol[dtB2], ccol[dtB3]]
+        v_all = [base_v[to1] * wp[base_r[to1]], base_v[to2] * wq[base_r[to2]], base_v[to3] * wq[base_r[to3]],
+                 sp_[dt1], sp_[dt2] * wq[cr[dt2]], sm[dtB2], sm[dtB3] * wq[cr[dtB3]]]
+        group = np.concatenate([r1, np.flatnonzero(second), np.flatnonzero(third)])
         return Linearization(ids, value, np.concatenate(r_all), np.concatenate(c_all), np.concatenate(v_all), group)
 
     def describe(self, v, row_id, value):
