@@ -426,7 +426,7 @@ class Sqp:
             return v
         v2 = v + res.x
         before = max(self.max_violation(vals), tr.linear_violation(v))
-        after = max(self.max_violation(self.violation_terms(v2)), tr.linear_violation(v2))
+        after = max(self.max_violation(self.violation_terms(v2, 0.0)), tr.linear_violation(v2))
         if after < before:
             log.info("converged plan polished onto its rows (largest violation %.2g -> %.2g)", before, after)
             return v2
@@ -434,10 +434,10 @@ class Sqp:
 
     def _finish(self, status: Status, v: np.ndarray, mu: float, history: list[Iteration], t_start: float,
                 message: str = "", build_t: float = 0.0, qp_t: float = 0.0, qp_iters: int = 0) -> SqpResult:
-        vals = self.violation_terms(v)
+        vals = self.violation_terms(v, 0.0)  # the rows near active: the polish's and the report's (usually cached)
         if status is Status.CONVERGED and max(self.max_violation(vals), self.tr.linear_violation(v)) > self.polish_above * self.feasibility_tolerance:
             v = self.polish(v, vals)
-            vals = self.violation_terms(v)
+            vals = self.violation_terms(v, 0.0)
         tol = self.feasibility_tolerance
         worst: list[tuple[float, str]] = []
         for term, (ids, c) in zip(self.tr.terms, vals):
