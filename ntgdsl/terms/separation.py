@@ -274,14 +274,15 @@ class SeparationTerm(Term):
 
     def _at(self, v, far: float | None = None) -> tuple[np.ndarray, dict]:
         """Ids of the rows not known to be below -far [m] (None: any the cache has at v, else :attr:`far`), and
-        their geometry; the last call's are kept (one evaluation for the merit, the screen and the QP)."""
-        c = self._cache
-        if c is not None and np.array_equal(c[0], v) and (far is None or c[1] >= min(far, self.far)):
-            return c[2], c[3]
+        their geometry; the last two calls' are kept (one evaluation for the merit, the screen and the QP, and the
+        iterate's still there after a trial point's: a rejected last step ends a re-solve at the iterate)."""
+        for c in self._cache or ():
+            if np.array_equal(c[0], v) and (far is None or c[1] >= min(far, self.far)):
+                return c[2], c[3]
         far = self.far if far is None else min(far, self.far)
         ids = self._all_ids(v, far)
         geo = self._geometry(v, ids)
-        self._cache = (v.copy(), far, ids, geo)
+        self._cache = [(v.copy(), far, ids, geo), *(self._cache or [])[:1]]
         return ids, geo
 
     def _value(self, geo) -> np.ndarray:
