@@ -30,15 +30,6 @@ from ntgdsl.terms.base import StepBox, Term
 from ntgdsl.transcription import Transcription
 
 
-def member(small: np.ndarray, ids: np.ndarray) -> np.ndarray:
-    """``np.isin(small, ids)`` for a short ``small`` and a long, sorted ``ids`` (a term's row ids):
-    a binary search per element instead of hashing every id (seconds for a 24-robot team)."""
-    if not len(small) or not len(ids):
-        return np.zeros(len(small), bool)
-    pos = np.minimum(np.searchsorted(ids, small), len(ids) - 1)
-    return ids[pos] == small
-
-
 def variable_bounds(A: sp.spmatrix, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Inequality rows with a single nonzero, ``l <= a x_j <= u``, as bounds on x_j.
 
@@ -139,7 +130,9 @@ class QPModel:
             sel = term.thin(ids[keep], c[keep])
             if self.sticky[ti]:
                 sel = np.union1d(sel, np.fromiter(self.sticky[ti], int))
-                sel = sel[member(sel, ids)]  # rows past the current horizon repeat its last row
+                # a row once violated stays however far from active it is now (the values at v may leave it out),
+                # but not past the current horizon, where it would repeat the last row
+                sel = sel[term.has_rows(v, sel)]
             if not len(sel):
                 continue
             lin = term.linearize(v, sel, box)
@@ -208,8 +201,8 @@ class QPModel:
         ub = np.concatenate([ubx, np.full(ns, np.inf)])
         return QP(P, q, A, l, u, lb, ub), J0, g
 
-    def grow_sticky(self, rows: Rows, vals: list, vals_t: list) -> bool:
-        """Watch rows violated at the trial point that the QP did not contain; True if any can enter it."""
+    def grow_sticky(self, v: np.ndarray, rows: Rows, vals_t: list) -> bool:
+        """Watch rows violated at the trial point that the QP at v did not contain; True if any can enter it."""
         grew = False
         for ti, (ids, c) in enumerate(vals_t):
             # of the rows violated at the trial, the ones the term would keep (for separation: the
@@ -220,7 +213,7 @@ class QPModel:
                 continue
             present = next((sel for term, sel in rows.parts if term is self.tr.terms[ti]), np.zeros(0, int))
             missing = np.setdiff1d(bad, present)
-            missing = missing[member(missing, vals[ti][0])]
+            missing = missing[self.tr.terms[ti].has_rows(v, missing)]
             if len(missing):
                 self.sticky[ti].update(int(i) for i in missing)
                 grew = True

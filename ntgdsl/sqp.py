@@ -257,7 +257,7 @@ class Sqp:
             ratio = actual / predicted if predicted > 0 else (1.0 if actual >= 0 else -1.0)
             step = float(np.max(np.abs(d) / self.model.scale)) if n else 0.0
             # rows violated at the trial but not in this QP: watch them from now on
-            new_rows = self.model.grow_sticky(rows, vals, vals_t)
+            new_rows = self.model.grow_sticky(v, rows, vals_t)
             if ratio <= self.eta_accept and not new_rows and len(rows.c) and predicted > 0:
                 # second-order correction (Nocedal & Wright 18.3): the same QP with the constraint values
                 # at the trial point, which pulls the step back onto curved constraints; only for a step
@@ -271,7 +271,7 @@ class Sqp:
                     v2 = v + d2
                     phi2, J2, V2, vals2 = self.merit(v2, mu, radius)
                     ratio2 = (phi - phi2) / predicted
-                    if ratio2 > ratio and not self.model.grow_sticky(rows, vals, vals2):
+                    if ratio2 > ratio and not self.model.grow_sticky(v, rows, vals2):
                         d, res, v_try, phi_t, J_t, V_t, vals_t = d2, res2, v2, phi2, J2, V2, vals2
                         x_scaled = x2_scaled
                         actual, ratio = phi - phi2, ratio2

@@ -248,11 +248,13 @@ def _qp_rows(lin, n: int) -> np.ndarray:
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_split_rows_are_a_share_of_the_coupled_row_each(seed):
-    """A split id's rows (a dense QP's rows far from active) each touch one robot's coefficients, and for some
-    share theta in [0.1, 0.9], theta times p's row plus (1 - theta) times q's is the coupled row: q's rows take
-    nothing of a step of p's coefficients and p's nothing of q's, and the two shares of one id add up to 1.
-    So the largest of an id's rows bounds its coupled model from above over any step (the split is an inner
-    approximation), with the same value at the iterate."""
+    """In a QP split robot by robot (forced here: three robots never make a dense QP), the rows nearer active
+    than ``couple_within`` keep their coupled rows, and each farther id has one row on p's coefficients and one
+    per timing branch on q's, such that theta times p's row plus (1 - theta) times q's is the coupled row
+    (q's rows take nothing of a step of p's coefficients, p's nothing of q's, and the two shares of an id add
+    up to 1). theta is p's part of the pair's approach in the last step, clipped to [0.1, 0.9]: a last step
+    that moved only robot 0 gives robot 0 0.9 of the clearance wherever it is in a split pair. So the largest
+    of an id's rows bounds its coupled model from above over any step, with the same value at the iterate."""
     from ntgdsl.sqp import Sqp
 
     tr = tr_of("paper")
@@ -260,17 +262,7 @@ def test_split_rows_are_a_share_of_the_coupled_row_each(seed):
     n, nc = tr.layout.n, tr.layout.T_slice.start
     v = Sqp(tr).project(random_point(tr, seed))
     ids, c = term.values(v)
-    ids = ids[c > -30.0]
-    rng = np.random.default_rng(seed)
-    box = StepBox(5.0, 1.0, timing=0.25, last_step=rng.normal(0.0, 1.0, n))
-    coupled = term.linearize(v, ids, box)
-    assert len(coupled.owner) <= 2 * len(ids)  # three robots: not a dense QP, nothing split
-    term.dense_pairs, term.couple_within = 0.0, -np.inf  # split every row (of this shared transcription: undone)
-    try:
-        split = term.linearize(v, ids, box)
-    finally:
-        del term.dense_pairs, term.couple_within
-    Jc, Js = _qp_rows(coupled, n), _qp_rows(split, n)
+    ids, c = ids[c > -30.0], c[c > -30.0]
     p_cols = 2 * tr.basis.n_coefficients
     robot_cols = []
     for segs in tr.timeline.robot_segments:
@@ -278,28 +270,47 @@ def test_split_rows_are_a_share_of_the_coupled_row_each(seed):
         for g in segs:
             cols[g * p_cols:(g + 1) * p_cols] = True
         robot_cols.append(cols)
-    first = np.unique(split.owner, return_index=True)[1]  # each id's first QP row: p's
+    rng = np.random.default_rng(seed)
+    last = np.where(robot_cols[0], rng.normal(0.0, 1.0, n), 0.0)  # only robot 0 moved
+    box = StepBox(5.0, 1.0, timing=0.25, last_step=last)
+    assert not term._split_rows(ids, c, box).any()  # three robots: not a dense QP
+    coupled = term.linearize(v, ids, box)
+    cut = float(np.median(c))
+    term.dense_pairs, term.couple_within = 0.0, -cut * 100.0 / tr.length_scale  # split the ids below the median
+    try:
+        mixed = term.linearize(v, ids, box)
+    finally:
+        del term.dense_pairs, term.couple_within  # (of this shared transcription)
+    split = c < cut
+    assert split.any() and (~split).any()
+    Jc, Jm = _qp_rows(coupled, n), _qp_rows(mixed, n)
     geo = term._geometry(v, ids)
     for i in range(len(ids)):
-        pc, qc = robot_cols[geo["p"][i]], robot_cols[geo["q"][i]]
-        p_row = Js[first[i]]
-        q_rows = [r for r in np.flatnonzero(split.owner == i) if r != first[i]]
-        assert q_rows and not np.any(p_row[qc]) and not any(np.any(Js[r][pc]) for r in q_rows)
-        assert np.all(Js[q_rows][:, :nc][:, ~qc[:nc]] == 0) and not np.any(p_row[:nc][~pc[:nc]])
-        a = Jc[np.flatnonzero(coupled.owner == i)[0]]
+        mine_c, mine_m = np.flatnonzero(coupled.owner == i), np.flatnonzero(mixed.owner == i)
+        if not split[i]:
+            np.testing.assert_array_equal(Jm[mine_m], Jc[mine_c])
+            continue
+        pr, qr = int(geo["p"][i]), int(geo["q"][i])
+        pc, qc = robot_cols[pr], robot_cols[qr]
+        p_row, q_rows = Jm[mine_m[0]], Jm[mine_m[1:]]
+        assert len(q_rows) == len(mine_c)  # one q row per timing branch of the coupled id
+        assert not np.any(p_row[qc]) and not np.any(q_rows[:, pc])
+        assert not np.any(p_row[:nc][~pc[:nc]]) and not np.any(q_rows[:, :nc][:, ~qc[:nc]])
+        a = Jc[mine_c[0]]
         theta = (a[pc] @ a[pc]) / (p_row[pc] @ a[pc])
-        for r in q_rows:
-            assert (a[qc] @ a[qc]) / (Js[r][qc] @ a[qc]) == pytest.approx(1.0 - theta, rel=1e-9)
-        assert 0.1 - 1e-12 <= theta <= 0.9 + 1e-12
+        expect = 0.9 if pr == 0 else 0.1 if qr == 0 else 0.5
+        assert theta == pytest.approx(expect, rel=1e-9), (pr, qr)
+        for q_row, a_branch in zip(q_rows, Jc[mine_c]):  # theta p + (1 - theta) q is the coupled row, durations too
+            np.testing.assert_allclose(theta * p_row + (1.0 - theta) * q_row, a_branch, rtol=0, atol=1e-9)
     for _ in range(20):
         d = rng.normal(0.0, 3.0, n)
         d[nc:] = rng.normal(0.0, 0.3, n - nc)
         mc = np.full(len(ids), -np.inf)
-        ms = np.full(len(ids), -np.inf)
+        mm = np.full(len(ids), -np.inf)
         np.maximum.at(mc, coupled.owner, coupled.value[coupled.owner] + Jc @ d)
-        np.maximum.at(ms, split.owner, split.value[split.owner] + Js @ d)
-        assert np.all(ms >= mc - 1e-9), float(np.max(mc - ms))
-    np.testing.assert_array_equal(split.value, coupled.value)
+        np.maximum.at(mm, mixed.owner, mixed.value[mixed.owner] + Jm @ d)
+        assert np.all(mm >= mc - 1e-9), float(np.max(mc - mm))
+    np.testing.assert_array_equal(mixed.value, coupled.value)
 
 
 def test_separation_values_by_hand():

@@ -160,6 +160,29 @@ def test_broad_phase_never_drops_a_pair_that_comes_close(scene) -> None:
             assert set(pair_ids[bracket]) <= kept, (i, j)
 
 
+def test_broad_phase_keeps_rows_where_the_iterate_breaks_the_speed_bounds() -> None:
+    """The SQP's start need not keep the speed bounds (the first QP puts it on its linear rows): with the
+    initial guess's durations cut to 1/10 (robots 10x too fast), every row above -far, and so every
+    violated row, is still computed, at the full screen and at the merit's narrowest."""
+    tr = ntgdsl.transcribe(scenarios.swap(8))
+    term = next(t for t in tr.terms if isinstance(t, SeparationTerm))
+    v = initial_guess(tr)
+    v[tr.layout.T_slice] *= 0.1
+    near = term._near
+    term._cache = None
+    try:
+        term._near = lambda *a: (None, 0.0)
+        all_ids, all_c = term.values(v)
+    finally:
+        term._near = near
+        term._cache = None
+    assert np.any(all_c > 0)
+    for within in (term.far, 0.0):
+        ids, _ = term.values_within(v, within)
+        term._cache = None
+        assert set(all_ids[all_c > -within]) <= set(ids)
+
+
 def _empty_result():
     from ntgdsl.sqp_result import SqpResult
 

@@ -204,7 +204,7 @@ def test_rows_violated_at_a_trial_enter_thinned(paper_transcription) -> None:
     bump[stretch] = 0.5 - 0.001 * np.abs(k[stretch] - mid)
     trial[ti][1][pair0] = bump
     rows = sqp.model.rows(v, vals, 20.0)
-    assert sqp.model.grow_sticky(rows, vals, trial)
+    assert sqp.model.grow_sticky(v, rows, trial)
     got = sorted(sqp.model.sticky[ti])
     base = int(pairs[np.argmax(counts)]) * 10_000_000
     assert got == [base + mid - 1, base + mid, base + mid + 1], got

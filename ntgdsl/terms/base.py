@@ -17,6 +17,15 @@ REFINE = 10
 2**-REFINE of the regular one, so the sampling margin there is that small too."""
 
 
+def member(small: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """``np.isin(small, ids)`` for a short ``small`` and a long, sorted ``ids`` (a term's row ids):
+    a binary search per element instead of hashing every id (seconds for a 24-robot team)."""
+    if not len(small) or not len(ids):
+        return np.zeros(len(small), bool)
+    pos = np.minimum(np.searchsorted(ids, small), len(ids) - 1)
+    return ids[pos] == small
+
+
 class StepBox(NamedTuple):
     """The trust region's box around the iterate: how far one step may move each kind of variable."""
 
@@ -109,6 +118,11 @@ class Term(ABC):
         A term may leave out rows it knows to be below ``-screen_distance(inf)``: they are satisfied (no
         merit) and too far from active to enter a QP.
         """
+
+    def has_rows(self, v: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """Whether each of the row ids exists at v (a term whose row set changes with v: separation rows after a
+        robot's end, as many as the other robot's schedule outlasts it)."""
+        return member(np.asarray(ids, dtype=int), self.values(v)[0])
 
     def values_within(self, v: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`values`, of which rows known to be below ``-within`` [m] may be left out: they are satisfied, and

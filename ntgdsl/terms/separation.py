@@ -167,6 +167,7 @@ class SeparationTerm(Term):
         self._GID = np.zeros((len(self._nseg), max(self._nseg, default=1)), dtype=int)
         for r, g in enumerate(tl.robot_segments):
             self._GID[r, : len(g)] = g
+        self._dmap = tr.basis.derivative_control_map(1).toarray()  # coefficients -> the velocity's, in tau
         self.far = self.screen_distance(np.inf) * 1.1
         """Rows below minus this [m] are left out of :meth:`values` (never violated, never screened in)."""
         self._cache = None
@@ -215,8 +216,9 @@ class SeparationTerm(Term):
     def _near(self, v, T, H, far: float) -> tuple[np.ndarray | None, float]:
         """Broad phase: per pair and coarse time cell of length dc [s], whether a row there may be above
         -far. All robots on a coarse grid t_c = c dc; on [t_c, t_c+1] the distance is at least
-        (D_c + D_c+1 - (v_p + v_q) dc) / 2 and at most (D_c + D_c+1 + (v_p + v_q) dc) / 2 (each robot
-        moves at most at its speed bound). None when every cell would be kept anyway."""
+        (D_c + D_c+1 - (v_p + v_q) dc) / 2 and at most (D_c + D_c+1 + (v_p + v_q) dc) / 2, with v_r the
+        robot's speed bound, or its speed at v where v breaks it (each robot's largest velocity control
+        point). None when every cell would be kept anyway."""
         if len(self.pairs) < 2:
             return None, 0.0
         dc = 10.0 * self.dt
@@ -225,8 +227,14 @@ class SeparationTerm(Term):
         pos = np.stack([info["p"] for info in self.tr.positions_all(v, tc)])  # (robots, C, 2)
         d = pos[self._p] - pos[self._q]
         D = np.hypot(d[..., 0], d[..., 1])
-        vpq = (self.tr.speed[self._p] + self.tr.speed[self._q])[:, None]
-        lo, hi = (D[:, :-1] + D[:, 1:] - vpq * dc) / 2, (D[:, :-1] + D[:, 1:] + vpq * dc) / 2
+        # each robot's speed at v, bounded by its velocity's control points (the speed bound unless v breaks it:
+        # a start that the first QP has yet to put on its linear rows)
+        vel = np.einsum("qp,gap->gaq", self._dmap, self.tr.layout.coefficients(v))
+        seg_speed = np.hypot(vel[:, 0], vel[:, 1]).max(axis=1) / np.maximum(T, 1e-300)
+        speed = np.maximum(self.tr.speed, np.maximum.reduceat(seg_speed[self._gids], self._first))
+        vmove = (speed[self._p] + speed[self._q])[:, None]
+        lo, hi = (D[:, :-1] + D[:, 1:] - vmove * dc) / 2, (D[:, :-1] + D[:, 1:] + vmove * dc) / 2
+        vpq = (self.tr.speed[self._p] + self.tr.speed[self._q])[:, None]  # the rows' sampling margins use the bounds
         # the largest sampling margin of any row at these durations: half of v_p + v_q times the longest gap of
         # a fixed sample, or of v_q times a parked step (at most dt)
         gaps = (self._mcoef * np.where(self._mseg >= 0, T[np.maximum(self._mseg, 0)], 0.0)).sum(axis=1) + self._mconst
@@ -292,6 +300,14 @@ class SeparationTerm(Term):
     # ------------------------------------------------------------------ Term interface
     def values(self, v):
         return self.values_within(v, self.far)
+
+    def has_rows(self, v, ids):
+        ids = np.asarray(ids, dtype=int)
+        H = self._horizons(v[self.tr.layout.T_slice])
+        counts = self._KA + parked_count(H[self._q] - H[self._p], self.dt)
+        pair, k = ids // _BIG, ids % _BIG
+        ok = (pair >= 0) & (pair < len(self.pairs))
+        return ok & (k < counts[np.where(ok, pair, 0)] if len(self.pairs) else ok)
 
     def values_within(self, v, within):
         if not self.pairs:
@@ -407,7 +423,7 @@ class SeparationTerm(Term):
         split = self._split_rows(ids, value, box)
         share = np.full(n, 0.5)
         if split.any() and box.last_step is not None:
-            # the clearance is shared as the two robots moved towards each other in the last step
+            # the clearance is shared as the two robots moved along the line between them in the last step
             moved = base_v * box.last_step[base_c] * (base_c < T0)
             mp = np.abs(np.bincount(base_r[~is_q], moved[~is_q], minlength=n))
             mq = np.abs(np.bincount(base_r[is_q], moved[is_q], minlength=n))
