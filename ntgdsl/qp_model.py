@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ntgdsl.qp import QP
-from ntgdsl.terms.base import StepBox, Term
+from ntgdsl.terms.base import StepBox, Term, member
 from ntgdsl.transcription import Transcription
 
 
@@ -132,7 +132,9 @@ class QPModel:
                 sel = np.union1d(sel, np.fromiter(self.sticky[ti], int))
                 # a row once violated stays however far from active it is now (the values at v may leave it out),
                 # but not past the current horizon, where it would repeat the last row
-                sel = sel[term.has_rows(v, sel)]
+                known = member(sel, ids)
+                known[~known] = term.has_rows(v, sel[~known])
+                sel = sel[known]
             if not len(sel):
                 continue
             lin = term.linearize(v, sel, box)
@@ -213,7 +215,7 @@ class QPModel:
                 continue
             present = next((sel for term, sel in rows.parts if term is self.tr.terms[ti]), np.zeros(0, int))
             missing = np.setdiff1d(bad, present)
-            missing = missing[self.tr.terms[ti].has_rows(v, missing)]
+            missing = missing[self.tr.terms[ti].has_rows(v, missing)] if len(missing) else missing
             if len(missing):
                 self.sticky[ti].update(int(i) for i in missing)
                 grew = True
