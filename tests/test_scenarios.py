@@ -107,6 +107,18 @@ def scenes(draw):
     return ntgdsl.loads_mission("\n".join(lines), source="<scene>"), int(rng.integers(0, 2**31))
 
 
+def _without_broad_phase(term: SeparationTerm, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every row of the term at v and its value, computed with its broad phase switched off."""
+    near = term._near
+    term._cache = None
+    try:
+        term._near = lambda *a: (None, 0.0)
+        return term.values(v)
+    finally:
+        term._near = near
+        term._cache = None
+
+
 @settings(max_examples=25)
 @given(scene=scenes())
 def test_broad_phase_never_drops_a_pair_that_comes_close(scene) -> None:
@@ -123,15 +135,7 @@ def test_broad_phase_never_drops_a_pair_that_comes_close(scene) -> None:
     v[: tr.layout.T_slice.start] += rng.normal(0.0, 4.0, tr.layout.T_slice.start)
     v = sqp.project(v)
     ids, c = term.values(v)
-    # the same rows without the broad phase
-    term._cache = None
-    near = term._near
-    try:
-        term._near = lambda *a: (None, 0.0)
-        all_ids, all_c = term.values(v)
-    finally:
-        term._near = near
-        term._cache = None
+    all_ids, all_c = _without_broad_phase(term, v)
     assert set(ids) <= set(all_ids)
     assert set(all_ids[all_c > -term.far]) <= set(ids)
     # an SQP's merit asks only for rows near active: every row above -within is there, with its value
@@ -168,14 +172,7 @@ def test_broad_phase_keeps_rows_where_the_iterate_breaks_the_speed_bounds() -> N
     term = next(t for t in tr.terms if isinstance(t, SeparationTerm))
     v = initial_guess(tr)
     v[tr.layout.T_slice] *= 0.1
-    near = term._near
-    term._cache = None
-    try:
-        term._near = lambda *a: (None, 0.0)
-        all_ids, all_c = term.values(v)
-    finally:
-        term._near = near
-        term._cache = None
+    all_ids, all_c = _without_broad_phase(term, v)
     assert np.any(all_c > 0)
     for within in (term.far, 0.0):
         ids, _ = term.values_within(v, within)
