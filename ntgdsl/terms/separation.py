@@ -133,12 +133,10 @@ class SeparationTerm(Term):
     kind: ClassVar[str] = "separation"
 
     dense_pairs = 6.0
-    """Pairs per robot with rows in one QP above which the QP is dense: each coupled pair joins two robots' blocks
-    of the KKT system, and with nearly every pair coupled (32 robots crossing the centre: 386 pairs) its
-    factorization costs 30x the uncoupled one's."""
+    """Pairs per robot with rows in one QP above which it is dense (each coupled pair joins two robots' KKT blocks;
+    32 robots crossing the centre: 386 pairs, a factorization 30x the uncoupled one's)."""
     couple_within = 2.0
-    """In a dense QP, rows further than this from active [m for 100 m legs] are split robot by robot
-    (:meth:`_rows`)."""
+    """In a dense QP, rows further from active than this [m for 100 m legs] are split robot by robot (:meth:`_rows`)."""
 
     def __init__(self, tr, distance: float, sign: float = 1.0) -> None:
         super().__init__(tr)
@@ -184,11 +182,28 @@ class SeparationTerm(Term):
     def _horizons(self, T: np.ndarray) -> np.ndarray:
         return np.add.reduceat(T[self._gids], self._first) if len(self._gids) else np.zeros(0)
 
+    def _row_counts(self, H: np.ndarray) -> np.ndarray:
+        """Rows of each pair at the robots' horizons H [s]: the primary's samples, then parked rows while q moves."""
+        return self._KA + parked_count(H[self._q] - H[self._p], self.dt)
+
+    def _segment_starts(self, T: np.ndarray) -> np.ndarray:
+        """Start time [s] of every segment (by gid) at durations T."""
+        seg_T = T[self._gids]
+        ends = np.cumsum(seg_T)
+        start = np.empty(len(T))
+        start[self._gids] = ends - seg_T - np.repeat(np.r_[0.0, ends[self._first[1:] - 1]], self._nseg)
+        return start
+
+    def _gaps(self, T: np.ndarray, idx=slice(None)) -> np.ndarray:
+        """The sampling gap [s] of samples ``idx`` (of the table of every robot's samples) at durations T."""
+        mseg = self._mseg[idx]
+        return (self._mcoef[idx] * np.where(mseg >= 0, T[np.maximum(mseg, 0)], 0.0)).sum(axis=1) + self._mconst[idx]
+
     def _all_ids(self, v, far: float) -> np.ndarray:
         """Ids of every row not known to be below -far [m] (the broad phase, :meth:`_near`)."""
         T = v[self.tr.layout.T_slice]
         H = self._horizons(T)
-        counts = self._KA + parked_count(H[self._q] - H[self._p], self.dt)
+        counts = self._row_counts(H)
         near, dc = self._near(v, T, H, far)
         pairs = np.arange(len(self.pairs)) if near is None else np.flatnonzero(near.any(axis=1))
         counts = counts[pairs]
@@ -198,10 +213,7 @@ class SeparationTerm(Term):
         if near is None:
             return pair * _BIG + k
         # each row's time: a fixed sample of p (every robot's samples timed once), or p's end plus a parked offset
-        seg_T = T[self._gids]
-        ends = np.cumsum(seg_T)
-        seg_start = np.empty(len(T))
-        seg_start[self._gids] = ends - seg_T - np.repeat(np.r_[0.0, ends[self._first[1:] - 1]], self._nseg)
+        seg_start = self._segment_starts(T)
         last = near.shape[1] - 1
         cell_s = np.clip(((seg_start[self._seg] + self._tau * T[self._seg]) / dc).astype(int), 0, last)
         p = self._p[pair]
@@ -237,8 +249,7 @@ class SeparationTerm(Term):
         vpq = (self.tr.speed[self._p] + self.tr.speed[self._q])[:, None]  # the rows' sampling margins use the bounds
         # the largest sampling margin of any row at these durations: half of v_p + v_q times the longest gap of
         # a fixed sample, or of v_q times a parked step (at most dt)
-        gaps = (self._mcoef * np.where(self._mseg >= 0, T[np.maximum(self._mseg, 0)], 0.0)).sum(axis=1) + self._mconst
-        margin = 0.5 * vpq * max(float(gaps.max(initial=0.0)), self.dt)
+        margin = 0.5 * vpq * max(float(self._gaps(T).max(initial=0.0)), self.dt)
         if self.sign > 0:  # c = d + margin - dist > -far needs dist < d + margin + far
             return lo < self.distance + margin + far, dc
         return hi > self.distance - margin - far, dc  # range: c = dist - (R - margin) > -far
@@ -251,10 +262,7 @@ class SeparationTerm(Term):
         p, q = self._p[pair], self._q[pair]
         fixed = k < self._KA[pair]
         m = k - self._KA[pair] + 1  # parked sample of p (<= 0 on fixed rows)
-        seg_T = T[self._gids]
-        ends = np.cumsum(seg_T)
-        seg_start = np.empty(L.n_segments)
-        seg_start[self._gids] = ends - seg_T - np.repeat(np.r_[0.0, ends[self._first[1:] - 1]], self._nseg)
+        seg_start = self._segment_starts(T)
         H = self._horizons(T)
         # the primary: a fixed sample, or its final position while parked
         idx = self._offs[p] + np.where(fixed, k, self._KA[pair] - 1)
@@ -272,18 +280,15 @@ class SeparationTerm(Term):
         pq, dq = tr.basis.evaluate_pieces(pieces, seg_q, tau_q)
         speed = tr.speed
         vpq = speed[p] + speed[q]
-        mseg = self._mseg[idx]
-        gaps = (self._mcoef[idx] * np.where(mseg >= 0, T[np.maximum(mseg, 0)], 0.0)).sum(axis=1) + self._mconst[idx]
-        margin = np.where(fixed, 0.5 * vpq * gaps,
+        margin = np.where(fixed, 0.5 * vpq * self._gaps(T, idx),
                           0.5 * speed[q] * (parked_offsets(m + 1, self.dt) - parked_offsets(m, self.dt)))
         return dict(pair=pair, p=p, q=q, fixed=fixed, idx=idx, seg_p=seg_p, loc_p=loc_p, tau_p=tau_p, t=t,
                     seg_q=seg_q, loc_q=loc_q, tau_q=tau_q, parked_q=parked_q, d=pp - pq,
                     uq=np.where(parked_q[:, None], 0.0, dq / T[seg_q][:, None]), margin=margin, vpq=vpq)
 
     def _at(self, v, far: float | None = None) -> tuple[np.ndarray, dict]:
-        """Ids of the rows not known to be below -far [m] (None: any the cache has at v, else :attr:`far`), and
-        their geometry; the last two calls' are kept (one evaluation for the merit, the screen and the QP, and the
-        iterate's still there after a trial point's: a rejected last step ends a re-solve at the iterate)."""
+        """Ids of the rows not known to be below -far [m] (None: any the cache has at v, else :attr:`far`), and their
+        geometry; the last two calls' are kept (the iterate's outlives a trial's: a rejected step ends at it)."""
         for c in self._cache or ():
             if np.array_equal(c[0], v) and (far is None or c[1] >= min(far, self.far)):
                 return c[2], c[3]
@@ -303,8 +308,7 @@ class SeparationTerm(Term):
 
     def has_rows(self, v, ids):
         ids = np.asarray(ids, dtype=int)
-        H = self._horizons(v[self.tr.layout.T_slice])
-        counts = self._KA + parked_count(H[self._q] - H[self._p], self.dt)
+        counts = self._row_counts(self._horizons(v[self.tr.layout.T_slice]))
         pair, k = ids // _BIG, ids % _BIG
         ok = (pair >= 0) & (pair < len(self.pairs))
         return ok & (k < counts[np.where(ok, pair, 0)] if len(self.pairs) else ok)
@@ -432,9 +436,8 @@ class SeparationTerm(Term):
                           split, share)
 
     def _split_rows(self, ids: np.ndarray, value: np.ndarray, box) -> np.ndarray:
-        """Which rows the QP splits robot by robot: in a QP whose rows couple more than :attr:`dense_pairs` pairs
-        per robot, those further than :attr:`couple_within` from active; none otherwise, and none without a box
-        (the polish, the checker's models). Rows near active stay coupled: a split contact could not slide."""
+        """Rows to split robot by robot: in a dense QP (:attr:`dense_pairs`), those further than :attr:`couple_within`
+        from active (a split contact could not slide); none otherwise, nor without a box (polish, checker)."""
         if box is None or len(np.unique(ids // _BIG)) <= self.dense_pairs * len(self._nseg):
             return np.zeros(len(ids), bool)
         return value < -self.couple_within * self.tr.length_scale / 100.0
