@@ -109,7 +109,7 @@ class QPModel:
         self.bound_rows, self._xl, self._xu = variable_bounds(tr.A, tr.lower, tr.upper)
         self.bounds_contradict = bool(np.any(self._xl > self._xu + 1e-9 * (1.0 + np.abs(self._xu))))
         """Whether two single-variable rows of one variable admit no value (a QP then holds one of them)."""
-        H = tr.cost_derivatives(np.ones(L.n))[2]
+        H = tr.hessian_pattern
         # position of every diagonal entry in the data of the (fixed-pattern, sorted) upper-triangle Hessian
         self._diag = H.indptr[1:] - 1
         assert np.array_equal(H.indices[self._diag], np.arange(L.n)), "Hessian pattern lacks its diagonal"

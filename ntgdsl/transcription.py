@@ -227,6 +227,11 @@ class Transcription:
         H = sp.csc_matrix((vals, hp.H.indices.copy(), hp.H.indptr.copy()), shape=hp.H.shape)
         return f, grad, H
 
+    @property
+    def hessian_pattern(self) -> sp.csc_matrix:
+        """The (fixed) sparsity pattern of :meth:`cost_derivatives`' Hessian, upper triangle CSC, sorted indices."""
+        return self._hess_pattern().H
+
     def _hess_pattern(self) -> HessianPattern:
         if not hasattr(self, "_H"):
             L, p = self.layout, self.basis.n_coefficients
@@ -304,6 +309,17 @@ def polygon_slabs(facets: int) -> tuple[np.ndarray, bool]:
     return normals, two_sided
 
 
+def _segment_template(model, robot, basis: SplineBasis, facets: int) -> list[tuple]:
+    """The model's rows of one segment of ``robot`` on template columns (x: 0..p-1, y: p..2p-1, T: 2p), as
+    (row, col, val, lower, upper, kind, tau) blocks."""
+    p = basis.n_coefficients
+    rows = LinearRows()
+    model.segment_constraints(robot, basis, SegmentColumns(np.arange(p), np.arange(p, 2 * p), 2 * p), rows, facets)
+    starts = np.cumsum([0] + rows.count)
+    return [(r - s0, c, v, lo, hi, k, tau) for r, s0, c, v, lo, hi, k, tau
+            in zip(rows.row, starts, rows.col, rows.val, rows.lower, rows.upper, rows.kind, rows.tau)]
+
+
 def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: UserTerms | None = None, *,
                elapsed: np.ndarray | None = None, reference_durations: np.ndarray | None = None) -> Transcription:
     """Build the NLP of a validated, temporally consistent mission (no solver involved).
@@ -351,10 +367,13 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: U
                 rows.add(np.array([0, 0]), np.array([c0[-1], c1[0]]), np.array([1.0, -1.0]), np.zeros(1),
                          np.zeros(1), "continuity", np.array([1.0]))
                 label_block("continuity", robot.name, f"{tl.segments[g0].name}->{tl.segments[g1].name}", 1.0)
+        # a segment's model rows depend on its columns only: built once on template columns, then moved
+        template = _segment_template(model, robot, basis, mission.solver.region_facets)
         for g in gids:
-            nb = len(rows.kind)
-            model.segment_constraints(robot, basis, L.cols(g), rows, mission.solver.region_facets)
-            for kind, tau in zip(rows.kind[nb:], rows.tau[nb:]):
+            c = L.cols(g)
+            where = np.concatenate([c.x, c.y, [c.T]])
+            for row, col, val, lo, hi, kind, tau in template:
+                rows.add(row, where[col], val, lo, hi, kind, tau)
                 label_block(kind, robot.name, tl.segments[g].name, tau)
         nb = len(rows.kind)
         model.robot_constraints(robot, basis, [L.cols(g) for g in gids], rows)
@@ -366,6 +385,10 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: U
     normals, two_sided = polygon_slabs(nf)
     nn = len(normals)
     targets = {t.name: t for t in mission.targets}
+    i_idx, f_idx = (x.ravel() for x in np.meshgrid(np.arange(p), np.arange(nn), indexing="ij"))  # row (i, f)
+    nr = len(i_idx)
+    r_ = np.concatenate([np.arange(nr), np.arange(nr)])
+    v_ = np.concatenate([normals[f_idx, 0], normals[f_idx, 1]])
     for s in tl.segments:
         if s.kind != "action":
             continue
@@ -373,11 +396,7 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: U
         c = L.cols(s.gid)
         apothem = t.radius * np.cos(np.pi / nf)
         # row (i, f): n_f . (C_i - g) <= apothem (and >= -apothem for a slab of an even polygon)
-        i_idx, f_idx = (x.ravel() for x in np.meshgrid(np.arange(p), np.arange(nn), indexing="ij"))
-        nr = len(i_idx)
-        r_ = np.concatenate([np.arange(nr), np.arange(nr)])
         c_ = np.concatenate([c.x[i_idx], c.y[i_idx]])
-        v_ = np.concatenate([normals[f_idx, 0], normals[f_idx, 1]])
         mid = normals[f_idx] @ np.asarray(t.position)
         lb = mid - apothem if two_sided else np.full(nr, -np.inf)
         rows.add(r_, c_, v_, lb, mid + apothem, "target_region", basis.greville[i_idx])
@@ -395,8 +414,6 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: U
                 for b in range(a + 1, len(f.robots)):
                     for ga, gb in zip(segs[a], segs[b]):
                         ca, cb = L.cols(ga), L.cols(gb)
-                        i_idx, f_idx = (x.ravel() for x in np.meshgrid(np.arange(p), np.arange(nn), indexing="ij"))
-                        nr = len(i_idx)
                         r_ = np.tile(np.arange(nr), 4)
                         c_ = np.concatenate([ca.x[i_idx], cb.x[i_idx], ca.y[i_idx], cb.y[i_idx]])
                         v_ = np.concatenate([normals[f_idx, 0], -normals[f_idx, 0], normals[f_idx, 1], -normals[f_idx, 1]])
