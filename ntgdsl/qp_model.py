@@ -104,6 +104,8 @@ class QPModel:
         self._eq = tr.lower == tr.upper
         self.kept_linear = np.arange(len(tr.lower))
         """The linear rows (of ``tr.A``) in the last QP built."""
+        self.box: StepBox | None = None
+        """The trust box of the last :meth:`rows`."""
         self.row_penalty = np.zeros(0)
         """The l1 weight of every nonlinear row id in the last QP built."""
         self.bound_rows, self._xl, self._xu = variable_bounds(tr.A, tr.lower, tr.upper)
@@ -123,6 +125,7 @@ class QPModel:
         """
         box = StepBox(radius, radius * float(self.scale[self.tr.layout.T_slice].max(initial=0.0)), timing,
                       last_step)
+        self.box = box
         rows, cols, data, cs, owners, parts, counts = [], [], [], [], [], [], []
         off = n_ids = 0
         for ti, (term, (ids, c)) in enumerate(zip(self.tr.terms, vals)):
@@ -203,8 +206,11 @@ class QPModel:
         ub = np.concatenate([ubx, np.full(ns, np.inf)])
         return QP(P, q, A, l, u, lb, ub), J0, g
 
-    def grow_sticky(self, v: np.ndarray, rows: Rows, vals_t: list) -> bool:
-        """Watch rows violated at the trial point that the QP at v did not contain; True if any can enter it."""
+    def grow_sticky(self, v: np.ndarray, rows: Rows, vals_t: list, d: np.ndarray | None = None) -> bool:
+        """Watch rows violated at the trial point that the QP at v did not contain; True if any can enter it and,
+        given the QP's step ``d``, d breaks the linearization of one of them. (If d keeps them all, the QP with
+        them has the same solution, as they only cut off other points; exactly so unless they change how their
+        term models its other rows, as a separation QP that turns dense splits its far rows.)"""
         grew = False
         for ti, (ids, c) in enumerate(vals_t):
             # of the rows violated at the trial, the ones the term would keep (for separation: the
@@ -218,8 +224,14 @@ class QPModel:
             missing = missing[self.tr.terms[ti].has_rows(v, missing)] if len(missing) else missing
             if len(missing):
                 self.sticky[ti].update(int(i) for i in missing)
-                grew = True
+                grew = grew or d is None or self._breaks(self.tr.terms[ti], v, missing, d)
         return grew
+
+    def _breaks(self, term: Term, v: np.ndarray, ids: np.ndarray, d: np.ndarray) -> bool:
+        """Whether the step d breaks the linearization at v (in the last trust box) of rows ``ids``."""
+        lin = term.linearize(v, ids, self.box)
+        J = sp.csr_matrix((lin.val, (lin.row, lin.col)), shape=(len(lin.owner), len(v)))
+        return bool(np.any(lin.value[lin.owner] + J @ d > 0.0))
 
     def columns(self, nq: int) -> np.ndarray:
         """Units of the ``nq`` variables of a QP over the step (and slacks after it): the trust box times

@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 
 import ntgdsl
 from cli.main import app
+from ntgdsl.backends import make_backend
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.qp import QPStatus
 from ntgdsl.sqp import Sqp
@@ -208,6 +209,53 @@ def test_rows_violated_at_a_trial_enter_thinned(paper_transcription) -> None:
     got = sorted(sqp.model.sticky[ti])
     base = int(pairs[np.argmax(counts)]) * 10_000_000
     assert got == [base + mid - 1, base + mid, base + mid + 1], got
+
+
+def test_rows_a_step_keeps_do_not_call_for_the_qp_again(paper_transcription) -> None:
+    """Rows violated at a trial but missing from the QP are watched from then on; they call for the same QP again
+    only if its step breaks their linearization. A step that keeps them is that QP's solution too (re-solving it
+    gave the same step twice: 8 crossing robots, 28 -> 25 iterations); a step that breaks one is not."""
+    tr = paper_transcription
+    v = Sqp(tr).project(initial_guess(tr))
+    ti = next(i for i, t in enumerate(tr.terms) if isinstance(t, SeparationTerm))
+    term = tr.terms[ti]
+
+    def setup():
+        sqp = Sqp(tr)
+        vals = sqp.violation_terms(v)
+        rows = sqp.model.rows(v, vals, 5.0)
+        ids, c = vals[ti]
+        present = next(sel for t, sel in rows.parts if t is term)
+        # the row furthest from active that the QP leaves out, as if the trial had violated it alone
+        out = np.flatnonzero(~np.isin(ids, present))
+        far = out[np.argmin(c[out])]
+        trial = [(i, np.where(i == ids[far], 1.0, -1.0) if j == ti else np.full(len(x), -1.0))
+                 for j, (i, x) in enumerate(vals)]
+        return sqp, vals, rows, trial, int(ids[far]), float(c[far])
+
+    sqp, vals, rows, trial, row, c0 = setup()
+    assert c0 < -1.0
+    qp, _, _ = sqp.model.assemble(v, sqp.penalty, 5.0, rows)
+    res, _ = sqp._solve_qp(make_backend("piqp", 1e-9), qp, None)
+    d = res.x[: tr.layout.n]
+    assert not sqp.model.grow_sticky(v, rows, trial, d)
+    assert sqp.model.sticky[ti] == {row}  # watched all the same
+    # the QP with the row has the same solution: d is feasible there, and no point does better
+    rows2 = sqp.model.rows(v, vals, 5.0)
+    assert row in next(sel for t, sel in rows2.parts if t is term)
+    qp2, _, _ = sqp.model.assemble(v, sqp.penalty, 5.0, rows2)
+    assert qp2.n == qp.n and qp2.m > qp.m  # its QP rows, no slack: it holds at v
+    assert qp2.primal_residual(res.x) <= 1e-7
+    res2, _ = sqp._solve_qp(make_backend("piqp", 1e-9), qp2, None)
+    assert qp2.objective(res2.x) == pytest.approx(qp.objective(res.x), rel=1e-7, abs=1e-7)
+    # a step along the row's gradient far enough to break its linearization calls for the QP again
+    sqp, vals, rows, trial, row, c0 = setup()
+    lin = term.linearize(v, np.array([row]), sqp.model.box)
+    g = np.zeros(tr.layout.n)
+    np.add.at(g, lin.col[lin.row == 0], lin.val[lin.row == 0])
+    assert sqp.model.grow_sticky(v, rows, trial, g * (1.0 - c0) / (g @ g))
+    sqp, vals, rows, trial, row, c0 = setup()
+    assert sqp.model.grow_sticky(v, rows, trial)  # without a step: any row that can enter
 
 
 def test_starts_just_outside_the_separation_solve() -> None:
