@@ -93,7 +93,8 @@ def _value_problems(m: Mission) -> list[Problem]:
     for key in ("max_iterations", "samples_per_segment", "max_branches"):
         if getattr(sv, key) < (2 if key == "samples_per_segment" else 1):
             add(f"solver.{key}", f"must be >= {2 if key == 'samples_per_segment' else 1}, got {getattr(sv, key)}")
-    for key in ("tolerance", "feasibility_tolerance", "qp_tolerance", "trust_radius", "penalty", "separation_rate"):
+    for key in ("tolerance", "stall_tolerance", "feasibility_tolerance", "qp_tolerance", "trust_radius", "penalty",
+                "separation_rate"):
         if getattr(sv, key) is not None and getattr(sv, key) <= 0:
             add(f"solver.{key}", f"must be > 0, got {getattr(sv, key)}")
     if sv.time_limit is not None and sv.time_limit <= 0:

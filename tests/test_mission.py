@@ -258,6 +258,14 @@ def test_max_branches_below_one(mission_toml) -> None:
     one_problem(mission_toml(solver={"max_branches": 0}), "solver.max_branches", "must be >= 1, got 0")
 
 
+@pytest.mark.parametrize("key", ["tolerance", "stall_tolerance", "feasibility_tolerance", "qp_tolerance", "trust_radius",
+                                 "penalty", "separation_rate"])
+@pytest.mark.parametrize("value", [0.0, -1e-4])
+def test_non_positive_solver_tolerances_and_scales(mission_toml, key: str, value: float) -> None:
+    """A solver tolerance or scale that is not positive is reported with its key and value."""
+    one_problem(mission_toml(solver={key: value}), f"solver.{key}", f"must be > 0, got {value}")
+
+
 @pytest.mark.parametrize("radius", [0.0, -3.0])
 def test_non_positive_target_radius(mission_dict, to_toml, radius: float) -> None:
     """A target radius <= 0 is reported with its value."""

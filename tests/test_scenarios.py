@@ -201,6 +201,19 @@ def test_stall_test_never_stops_at_an_infeasible_iterate() -> None:
             assert sol.result.violation <= mission.solver_scales.feasibility_tolerance
 
 
+def test_a_tighter_stall_tolerance_goes_further_down_the_tail() -> None:
+    """``[solver] stall_tolerance`` ends the linear tail of many contacts: 8 crossing robots stop by it at the
+    default, and a tighter one takes more steps to a plan no dearer; both pass the independent checker."""
+    mission = scenarios.crossings(8, seed=1)
+    loose = ntgdsl.solve(mission)
+    tight = ntgdsl.solve(mission.model_copy(update={"solver": mission.solver.model_copy(update={"stall_tolerance": 1e-6})}))
+    assert "cost fell by less than 0.0003" in loose.result.message
+    assert tight.iterations > loose.iterations
+    assert tight.cost <= loose.cost * (1 + 1e-9)
+    assert loose.cost <= tight.cost * (1 + 3e-4)  # the tail it left: within the tolerance
+    assert verify(loose).ok and verify(tight).ok
+
+
 # --------------------------------------------------------------------------- keeping right in the guess
 
 
