@@ -60,8 +60,8 @@ class SolverSettings(Table):
         "100 m, inversely proportional to it (multipliers are cost per length).")
     stall_tolerance: float = Field(
         3e-4, description="A feasible plan whose merit fell by less than this (relative) over the last 3 accepted SQP "
-        "steps has converged (many robots in contact converge linearly: the last 0.1 % of cost takes as many "
-        "iterations again; 1e-4 gets most of it).")
+        "steps has converged. Many robots in contact converge linearly: against 1e-4, 3e-4 saves 20-45 % of the "
+        "iterations of 16-32 crossing robots for 0.02-0.08 % of cost.")
     qp_tolerance: float | None = Field(
         None, description="Absolute and relative tolerance of each QP solve; default the backend's own (1e-7, osqp 1e-5).")
     region_facets: int = Field(

@@ -44,6 +44,8 @@ from ntgdsl.temporal import TemporalNetwork, check_temporal
 from ntgdsl.timeline import Timeline
 
 if TYPE_CHECKING:
+    from ntgdsl.dynamics.base import FlatModel
+    from ntgdsl.mission_schema import Robot
     from ntgdsl.user_terms import QuadraticCost, UserTerms
 
 log = logging.getLogger(__name__)
@@ -309,7 +311,7 @@ def polygon_slabs(facets: int) -> tuple[np.ndarray, bool]:
     return normals, two_sided
 
 
-def _segment_template(model, robot, basis: SplineBasis, facets: int) -> list[tuple]:
+def _segment_template(model: type[FlatModel], robot: Robot, basis: SplineBasis, facets: int) -> list[tuple]:
     """The model's rows of one segment of ``robot`` on template columns (x: 0..p-1, y: p..2p-1, T: 2p), as
     (row, col, val, lower, upper, kind, tau) blocks."""
     p = basis.n_coefficients
@@ -387,8 +389,8 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: U
     targets = {t.name: t for t in mission.targets}
     i_idx, f_idx = (x.ravel() for x in np.meshgrid(np.arange(p), np.arange(nn), indexing="ij"))  # row (i, f)
     nr = len(i_idx)
-    r_ = np.concatenate([np.arange(nr), np.arange(nr)])
-    v_ = np.concatenate([normals[f_idx, 0], normals[f_idx, 1]])
+    slab_rows = np.concatenate([np.arange(nr), np.arange(nr)])
+    slab_vals = np.concatenate([normals[f_idx, 0], normals[f_idx, 1]])
     for s in tl.segments:
         if s.kind != "action":
             continue
@@ -399,7 +401,7 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: U
         c_ = np.concatenate([c.x[i_idx], c.y[i_idx]])
         mid = normals[f_idx] @ np.asarray(t.position)
         lb = mid - apothem if two_sided else np.full(nr, -np.inf)
-        rows.add(r_, c_, v_, lb, mid + apothem, "target_region", basis.greville[i_idx])
+        rows.add(slab_rows, c_, slab_vals, lb, mid + apothem, "target_region", basis.greville[i_idx])
         label_block("target_region", s.robot, s.name, basis.greville[i_idx])
     # formations with fixed offsets: member curves are translates of the first member's (equal timing
     # from the temporal network), i.e. C_j - C_0 = o_j - o_0 on every coefficient, both axes
