@@ -1,6 +1,7 @@
 """Benchmark re-solves (ntgdsl.replan): the paper mission replanned every period, warm, against cold solves.
 
 Usage: python benchmarks/bench_replan.py [MISSION.toml] [--period 1.0] [--repeats 5] [--zone X,Y,R] [--at 5.0]
+                                          [--stages T]
 
 Two runs of the closed loop without noise (each re-solve starts from the plan the previous one left):
 
@@ -8,6 +9,9 @@ Two runs of the closed loop without noise (each re-solve starts from the plan th
 * pop-up zone: the same, with a keep-out zone appearing at ``--at`` (the issue's (90, 160) m, radius 10 m on
   the paper mission); each warm re-solve is timed against a cold one of the same remaining problem (its
   initial guess instead of the old plan). Targets: warm median <= 10 ms and <= 0.3 x cold, max <= 50 ms.
+
+``--stages T`` instead profiles 50 re-solves at T [s] with nothing changed (cProfile: every time inflated by its
+overhead, the shares are what to read) and prints where a re-solve's time goes, stage by stage.
 
 Each time is the median of ``--repeats`` runs of that re-solve after one warm-up run (imports, file reading and
 the first solve excluded); the wall time of a re-solve covers the remaining mission, its temporal network,
@@ -17,7 +21,9 @@ transcription, the SQP and stitching. The machine's load average is printed: oth
 from __future__ import annotations
 
 import argparse
+import cProfile
 import os
+import pstats
 import statistics
 import time
 from pathlib import Path
@@ -60,6 +66,44 @@ def run(mission, period: float, repeats: int, zone: Zone | None, at_zone: float,
     return rows
 
 
+STAGES = (  # (label, module file, function): the pipeline of one re-solve, outer stages first
+    ("re-solve", "replan.py", "replan"),
+    ("remaining mission", "remaining.py", "remaining_mission"),
+    ("transcription", "transcription.py", "transcribe"),
+    ("  its nonlinear terms", "__init__.py", "build_terms"),
+    ("SQP set-up", "sqp.py", "__init__"),
+    ("SQP", "sqp.py", "solve"),
+    ("  merit evaluations", "sqp.py", "merit"),
+    ("  screened rows, linearized", "qp_model.py", "rows"),
+    ("  QP assembly", "qp_model.py", "assemble"),
+    ("  QP solves (scaling and backend)", "sqp.py", "_solve_qp"),
+    ("  final check", "sqp.py", "_finish"),
+    ("history and re-solve stitched", "replan.py", "stitch"),
+)
+
+
+def stages(plan, at: float, mission, console: Console, n: int = 50) -> None:
+    """Print where ``n`` re-solves of ``plan`` at ``at`` (nothing changed) spend their time, stage by stage."""
+    ntgdsl.replan(plan, at, mission)  # warm-up
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(n):
+        out = ntgdsl.replan(plan, at, mission)
+    prof.disable()
+    stats = pstats.Stats(prof).stats  # (file, line, function) -> (calls, primitive calls, own time, cumulative, callers)
+    table = Table(title=f"one re-solve at t = {at:g} s, nothing changed ({out.iterations} SQP iteration(s)), "
+                        f"mean of {n} under cProfile")
+    for col in ("stage", "calls", "ms", "share"):
+        table.add_column(col, justify="left" if col == "stage" else "right")
+    total = None
+    for label, file, func in STAGES:
+        hits = [v for (f, _, name), v in stats.items() if name == func and f.endswith(os.sep + file) and "ntgdsl" in f]
+        calls, cum = sum(h[1] for h in hits), sum(h[3] for h in hits)
+        total = total or cum
+        table.add_row(label, f"{calls / n:g}", f"{1e3 * cum / n:.2f}", f"{cum / total:.0%}" if total else "")
+    console.print(table)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("mission", nargs="?", type=Path, default=Path("missions/lian_murray_2003.toml"))
@@ -67,6 +111,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--zone", default="90,160,10", help="pop-up zone x,y,radius [m]")
     ap.add_argument("--at", type=float, default=5.0, help="when the zone pops up [s]")
+    ap.add_argument("--stages", type=float, default=None, metavar="T",
+                    help="instead: where a re-solve at T [s] with nothing changed spends its time")
     args = ap.parse_args()
     mission = ntgdsl.load_mission(args.mission)
     x, y, r = (float(v) for v in args.zone.split(","))
@@ -76,6 +122,9 @@ def main() -> None:
     console.print(f"{mission.name}: re-solve every {args.period:g} s, median of {args.repeats} runs each; "
                   f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
 
+    if args.stages is not None:
+        stages(ntgdsl.solve(mission), args.stages, mission, console)
+        return
     same = run(mission, args.period, args.repeats, None, args.at, cold=False)
     its = [r["iterations"] for r in same]
     warm = [r["warm_ms"] for r in same]
