@@ -312,9 +312,7 @@ class Sqp:
                 stalled = (len(recent) > self.stall_steps and not new_rows
                            and recent[0][0] - recent[-1][0] <= self.stall_tolerance * max(1.0, abs(phi)))
                 if stalled and all(f for _, f in recent[1:]):
-                    status = Status.CONVERGED
-                    message = (f"converged: the cost fell by less than {self.stall_tolerance:g} (relative) over "
-                               f"the last {self.stall_steps} steps")
+                    status, message = Status.CONVERGED, self._stalled_message
                     break
                 if stalled and not polish:
                     # first-order contact models leave each step a little infeasible (mm): one exact projection
@@ -327,9 +325,7 @@ class Sqp:
                         if (max(self.max_violation(vals_p), self.tr.linear_violation(v_p)) <= self.feasibility_tolerance
                                 and phi_p <= phi + self.stall_tolerance * max(1.0, abs(phi))):
                             v, phi, J, V, vals = v_p, phi_p, J_p, V_p, vals_p
-                            status = Status.CONVERGED
-                            message = (f"converged: the cost fell by less than {self.stall_tolerance:g} (relative) over "
-                                       f"the last {self.stall_steps} steps")
+                            status, message = Status.CONVERGED, self._stalled_message
                             break
                     polish, self.timing = True, 1.0
                     progress = [(phi, feasible)]
@@ -349,6 +345,12 @@ class Sqp:
                 status = Status.CONVERGED if feasible else Status.INFEASIBLE
                 break
         return self._finish(status, v, mu, history, t_start, message, build_t, qp_t, qp_iters)
+
+    @property
+    def _stalled_message(self) -> str:
+        """The status message of a plan the stall test called converged."""
+        return (f"converged: the cost fell by less than {self.stall_tolerance:g} (relative) over the last "
+                f"{self.stall_steps} steps")
 
     def _second_order_correction(self, qp: QP, rows: Rows, v: np.ndarray, d: np.ndarray, x0):
         c_new = []
