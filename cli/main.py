@@ -9,6 +9,7 @@ import json
 import logging
 import math
 import sys
+from enum import Enum
 from pathlib import Path
 from typing import Any, Annotated, Optional
 
@@ -22,6 +23,13 @@ from cli.disjunctive import choices_caption, tightened_relations
 from cli.live import (DEFAULT_HOST, HostOption, LingerOption, LiveOption, SpeedOption, check_live_options, live_view,
                       play, waits_for_a_viewer, with_default_port)
 from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
+
+
+class Mode(str, Enum):
+    """``--mode``: how a mission is planned (``[solver] mode``)."""
+
+    centralized = "centralized"
+    distributed = "distributed"
 
 class _App(typer.Typer):
     """The typer app, run from the command line with :func:`cli.live.with_default_port` applied to the arguments
@@ -161,6 +169,11 @@ def solve(
     rate: Annotated[float, typer.Option("--rate", help="Sample rate of robot states in the log [Hz].")] = 10.0,
     with_layout: Annotated[bool, typer.Option("--layout", help="Also write each log's Foxglove/Lichtblick layout "
                                                "next to it: <log stem>.layout.json (see `ntg layout`).")] = False,
+    mode: Annotated[Optional[Mode], typer.Option("--mode", help="centralized: one NLP over every robot; distributed: "
+                                                 "one NTG module per robot and a coordinator (rounds); default: "
+                                                 "the mission's [solver] mode.", case_sensitive=False)] = None,
+    workers: Annotated[int, typer.Option("--workers", help="Distributed mode: processes for each round's modules "
+                                         "(default 1: this process).")] = 1,
     jobs: JobsOption = None,
     scheduler: SchedulerOption = None,
     live: LiveOption = None,
@@ -185,6 +198,13 @@ def solve(
             raise typer.Exit(EXIT_BAD_INPUT)
     if with_layout and no_log:
         error("--layout is written next to the log; drop --no-log")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    if workers < 1:
+        error(f"--workers must be >= 1, got {workers}")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    if workers > 1 and (jobs is not None or scheduler is not None):
+        error("--workers runs one mission's modules in processes of this machine; it does not combine with "
+              f"{'--jobs' if jobs is not None else '--scheduler'} (missions in parallel)")
         raise typer.Exit(EXIT_BAD_INPUT)
     speed, linger = check_live_options(live, speed, linger)
     channels = []
@@ -217,7 +237,7 @@ def solve(
 
         with executor_for(jobs, scheduler) as executor:
             code = solve_files(files, backend, targets, rate, executor, show, quiet=as_json, with_layout=with_layout,
-                               on_iterate=on_iterate)
+                               on_iterate=on_iterate, mode=None if mode is None else mode.value, workers=workers)
         if on_iterate is not None and logs and logs[0]:
             play(server, Path(logs[0]), speed, linger, skip=["/solver/iterations"])  # those went live already
     raise typer.Exit(code)
@@ -259,7 +279,9 @@ def _plan_table(d: dict, title: str) -> Table:
     cost = "n/a" if d.get("cost") is None else f"{d['cost']:.6g}"
     table = Table(title=escape(title), title_justify="left",
                   caption=f"status [{style}]{d['status']}[/{style}] · cost {cost} · {d['iterations']} SQP iterations · "
-                          f"{d['solve_time'] * 1e3:.0f} ms · backend {d['backend']}" + choices_caption(d),
+                          f"{d['solve_time'] * 1e3:.0f} ms · backend {d['backend']}" + choices_caption(d)
+                          + (f" · distributed: {len(d['modules'])} modules, {len(d['rounds']) - 1} rounds"
+                             if d.get("mode") == "distributed" else ""),
                   caption_justify="left")
     for col in ("robot", "segment", "kind", "target", "start [s]", "end [s]", "duration [s]"):
         table.add_column(escape(col), justify="right" if "[s]" in col else "left")  # "[s]" is rich markup

@@ -3,7 +3,7 @@
 The pipeline is plain functions: :func:`load_mission` -> :func:`check_temporal`
 -> :func:`transcribe` -> :class:`Sqp` -> :class:`Solution` (or :func:`solve` for all of it);
 :func:`replan` re-solves a plan from mid-mission when the world changes, :func:`simulate` runs the
-closed loop.
+closed loop, :func:`solve_distributed` plans with one NTG module per robot.
 
 The names below are imported on first use, so ``import ntgdsl.errors`` (or a batch's client, which
 only sends missions to workers) does not load numpy, scipy and the QP solvers, and :class:`Model`
@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 _EXPORTS: dict[str, str] = {
     "BackendError": "ntgdsl.errors",
+    "DistributedSolution": "ntgdsl.distributed_result",
     "Event": "ntgdsl.events",
     "EventsError": "ntgdsl.errors",
     "Mission": "ntgdsl.mission",
@@ -49,6 +50,7 @@ _EXPORTS: dict[str, str] = {
     "replan": "ntgdsl.replan",
     "simulate": "ntgdsl.simulate",
     "solve": "ntgdsl.solve",
+    "solve_distributed": "ntgdsl.distributed",
     "transcribe": "ntgdsl.transcription",
     "validate_mission": "ntgdsl.mission",
 }
@@ -82,6 +84,8 @@ sys.modules[__name__].__class__ = _Package
 if TYPE_CHECKING:
     from ntgdsl.backends import available_backends, make_backend
     from ntgdsl.bspline import SplineBasis
+    from ntgdsl.distributed import solve_distributed
+    from ntgdsl.distributed_result import DistributedSolution
     from ntgdsl.errors import (BackendError, EventsError, MissionError, ModelError, NtgError, Problem, ReplanError,
                                TemporalInconsistency, UnknownBackend)
     from ntgdsl.events import Event, load_events

@@ -90,7 +90,7 @@ def _value_problems(m: Mission) -> list[Problem]:
         add("solver.backend", bad_backend)
     if sv.region_facets < 3:
         add("solver.region_facets", f"must be >= 3, got {sv.region_facets}")
-    for key in ("max_iterations", "samples_per_segment", "max_branches"):
+    for key in ("max_iterations", "samples_per_segment", "max_branches", "max_rounds"):
         if getattr(sv, key) < (2 if key == "samples_per_segment" else 1):
             add(f"solver.{key}", f"must be >= {2 if key == 'samples_per_segment' else 1}, got {getattr(sv, key)}")
     for key in ("tolerance", "stall_tolerance", "feasibility_tolerance", "qp_tolerance", "trust_radius", "penalty",

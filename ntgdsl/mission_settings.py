@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 from pydantic import Field
 
@@ -74,6 +74,10 @@ class SolverSettings(Table):
     separation_rate: float = Field(20.0, description="Least separation / range samples per second of a segment [Hz].")
     time_limit: float | None = Field(None, description="Wall-clock limit on one solve [s] (with disjunctive relations: on "
                                      "the whole branch and bound).")
+    mode: Literal["centralized", "distributed"] = Field(
+        "centralized", description="centralized: one NLP over every robot; distributed: one NTG module per robot (formation "
+        "members share one) and a coordinator that makes their coupled times and separation agree in rounds.")
+    max_rounds: int = Field(100, description="Distributed mode: the most rounds of the coordinator.")
     max_branches: int = Field(
         100, description="With disjunctive relations: the most problems the branch and bound hands to the SQP "
         "(relaxations, and choices of one relation per disjunctive statement).")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -67,6 +67,10 @@ class Solution:
     solve_time: float
     choices: tuple[Choice, ...] = ()
     search: Search | None = None
+
+    mode: ClassVar[str] = "centralized"
+    """How the plan was made: one NLP over every robot (a :class:`ntgdsl.distributed.DistributedSolution`: one
+    module per robot)."""
 
     @property
     def relations(self) -> list[Relation]:
@@ -163,6 +167,7 @@ class Solution:
         d: dict[str, Any] = {
             "mission": self.mission.name,
             "source": self.mission.source,
+            "mode": self.mode,
             "status": r.status.value,
             "message": r.message,
             "cost": float(r.cost),
@@ -180,7 +185,8 @@ class Solution:
         }
         if r.status is not Status.CONVERGED:
             d["violations"] = list(r.violations)
-        if self.search is not None:
+        if self.choices:
             d["choices"] = [c.to_dict() for c in self.choices]
+        if self.search is not None:
             d["branches"] = self.search.to_dict(self.mission)
         return d

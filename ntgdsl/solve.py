@@ -78,6 +78,10 @@ def solve(mission: Mission, backend: str | None = None,
     UnknownBackend
         The backend is not installed.
     """
+    if mission.solver.mode == "distributed":
+        from ntgdsl.distributed import solve_distributed
+
+        return solve_distributed(mission, backend)
     if any(rel.disjunctive for rel in mission.relations):
         from ntgdsl.branch_and_bound import branch_and_bound
 

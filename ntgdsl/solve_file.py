@@ -105,7 +105,8 @@ def logged_solve_time(log: str | Path) -> float | None:
 
 def solve_file(path: str, text: str | None, backend: str | None = None, log_rate: float | None = None,
                on_iteration: Callable[[Iteration], None] | None = None,
-               on_iterate: Callable[[Iteration, Solution], None] | None = None) -> FileResult:
+               on_iterate: Callable[[Iteration, Solution], None] | None = None, mode: str | None = None,
+               workers: int = 1) -> FileResult:
     """Load, plan and (optionally) log one mission; never raises for the mission's sake.
 
     Parameters
@@ -123,6 +124,11 @@ def solve_file(path: str, text: str | None, backend: str | None = None, log_rate
     on_iterate
         Called with each SQP iteration and the plan of its iterate (a live view; in the calling process only;
         see :func:`ntgdsl.solve.solve`).
+    mode
+        ``centralized`` or ``distributed``: overrides the mission's ``[solver] mode``.
+    workers
+        Distributed mode: processes for each round's modules (1: this process;
+        :class:`~ntgdsl.module_runners.ProcessRunner`). Not inside a worker of a batch.
 
     Returns
     -------
@@ -136,7 +142,16 @@ def solve_file(path: str, text: str | None, backend: str | None = None, log_rate
 
     try:
         mission = loads_mission(text, source=str(path)) if text is not None else load_mission(path)
-        sol = solve(mission, backend, on_iteration=on_iteration, on_iterate=on_iterate)
+        if mode is not None:
+            mission = mission.model_copy(update={"solver": mission.solver.model_copy(update={"mode": mode})})
+        if mission.solver.mode == "distributed" and workers > 1:
+            from ntgdsl.distributed import solve_distributed
+            from ntgdsl.module_runners import ProcessRunner
+
+            with ProcessRunner(workers) as runner:
+                sol = solve_distributed(mission, backend, runner=runner)
+        else:
+            sol = solve(mission, backend, on_iteration=on_iteration, on_iterate=on_iterate)
     except (MissionError, TemporalInconsistency) as e:
         return FileResult(str(path), invalid_record(path, e), error=str(e))
     except NtgError as e:

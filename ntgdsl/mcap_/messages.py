@@ -67,10 +67,14 @@ class Channel:
 
 def solve_channels(mission: Any) -> list[Channel]:
     """The channels of a solve's log, in order: ``/plan``, ``/tf``, ``/scene``, ``/scene/robots``,
-    ``/solver/iterations``, ``/log``, then ``/robots/<robot>/state`` for each robot."""
+    ``/solver/iterations``, (distributed mode) ``/solver/rounds``, ``/log``, then ``/robots/<robot>/state`` for each
+    robot."""
     channels = [Channel("/plan", "ntg.Plan"), Channel("/tf", "foxglove.FrameTransforms"),
                 Channel("/scene", "foxglove.SceneUpdate"), Channel("/scene/robots", "foxglove.SceneUpdate"),
-                Channel("/solver/iterations", "ntg.SqpIteration"), Channel("/log", "foxglove.Log")]
+                Channel("/solver/iterations", "ntg.SqpIteration")]
+    if getattr(getattr(mission, "solver", None), "mode", "centralized") == "distributed":
+        channels.append(Channel("/solver/rounds", "ntg.Round"))
+    channels.append(Channel("/log", "foxglove.Log"))
     return channels + [Channel(f"/robots/{r.name}/state", "ntg.RobotState") for r in mission.robots]
 
 
@@ -109,6 +113,11 @@ def log_messages(solution: Solution, rate: float) -> tuple[list[Channel], list[t
     for i, it in enumerate(solution.result.history):
         ns, msg = iteration_message(i, it)
         msgs.append((ns, ch["/solver/iterations"], msg))
+
+    # distributed mode: the coordinator's rounds, logged like the iterations (round k at epoch + k µs)
+    for r in plan.get("rounds", []) if "/solver/rounds" in ch else []:
+        ns = EPOCH_NS + r["round"] * ITERATION_STEP_NS
+        msgs.append((ns, ch["/solver/rounds"], {"timestamp": timestamp(ns), **r}))
 
     msgs.append((t0, ch["/scene"], {"deletions": [], "entities": scene_entities(mission, solution, colors, t0)}))
 

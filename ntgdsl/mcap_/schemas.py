@@ -19,6 +19,20 @@ _TIME = {
 _NUM = {"type": "number"}  # one type name per field: the viewer's JSON Schema reader rejects type lists
 _DRAFT = "https://json-schema.org/draft/2020-12/schema"
 
+_ROUND_PROPERTIES: dict[str, Any] = {
+    "round": {"type": "integer", "minimum": 0, "description": "Round number (0: the coordinator's initial guess)"},
+    "disagreement": {**_NUM, "description": "Largest difference between a module's coupled time and the coordinator's [s]"},
+    "separation": {**_NUM, "description": "Largest separation shortfall between robots of different modules [m]"},
+    "cost": _NUM,
+    "iterations": {"type": "integer", "minimum": 0, "description": "SQP iterations of all modules"},
+    "messages": {"type": "integer", "minimum": 0, "description": "Proposals sent and plans received"},
+    "pinned": {"type": "boolean", "description": "Coupled times pinned (equalities) rather than negotiated"},
+    "rho": {**_NUM, "description": "ADMM penalty weight [cost/s^2] (0 when pinned)"},
+    "converged": {"type": "integer", "minimum": 0, "description": "Modules whose SQP converged"},
+    "seconds": {**_NUM, "description": "Wall time of the round [s]"},
+}
+"""The fields of one round of distributed planning (``/solver/rounds`` and the plan's ``rounds``)."""
+
 PLAN_SCHEMA: dict[str, Any] = {
     "$schema": _DRAFT,
     "title": "ntg.Plan",
@@ -28,6 +42,8 @@ PLAN_SCHEMA: dict[str, Any] = {
         "timestamp": _TIME,
         "mission": {"type": "string"},
         "source": {"type": "string", "description": "Mission file the plan was solved from"},
+        "mode": {"type": "string", "enum": ["centralized", "distributed"],
+                 "description": "One NLP over every robot, or one NTG module per robot (then `modules` and `rounds`)"},
         "status": {"type": "string", "enum": ["converged", "infeasible", "iteration_limit", "time_limit", "backend_error"]},
         "message": {"type": "string"},
         "cost": _NUM,
@@ -62,6 +78,10 @@ PLAN_SCHEMA: dict[str, Any] = {
             },
         },
         "violations": {"type": "array", "items": {"type": "string"}, "description": "Only when not converged"},
+        "modules": {"type": "array", "items": {"type": "string"},
+                    "description": "Distributed mode only: the modules (robots, + joins a formation's members)"},
+        "rounds": {"type": "array", "items": {"type": "object", "properties": _ROUND_PROPERTIES},
+                   "description": "Distributed mode only: the figures of every round (as /solver/rounds)"},
         "choices": {
             "type": "array",
             "description": "Only with disjunctive relations: the relation chosen for each such statement",
@@ -168,6 +188,17 @@ SQP_ITERATION_SCHEMA: dict[str, Any] = {
 }
 
 
+ROUND_SCHEMA: dict[str, Any] = {
+    "$schema": _DRAFT,
+    "title": "ntg.Round",
+    "description": "One round of distributed planning (ntgdsl.distributed_result.Round): every module re-planned "
+                   "against the coordinator's coupled times and its share of the separation",
+    "type": "object",
+    "properties": {"timestamp": _TIME, **_ROUND_PROPERTIES},
+    "required": ["timestamp", "round", "disagreement", "separation", "cost", "iterations", "pinned"],
+}
+
+
 REPLAN_SCHEMA: dict[str, Any] = {
     "$schema": _DRAFT,
     "title": "ntg.Replan",
@@ -191,7 +222,7 @@ REPLAN_SCHEMA: dict[str, Any] = {
 
 def schemas() -> dict[str, dict[str, Any]]:
     """Every schema a log holds, by schema name."""
-    out = {s["title"]: s for s in (PLAN_SCHEMA, ROBOT_STATE_SCHEMA, SQP_ITERATION_SCHEMA, REPLAN_SCHEMA)}
+    out = {s["title"]: s for s in (PLAN_SCHEMA, ROBOT_STATE_SCHEMA, SQP_ITERATION_SCHEMA, ROUND_SCHEMA, REPLAN_SCHEMA)}
     for name in ("foxglove.FrameTransforms", "foxglove.SceneUpdate", "foxglove.Log"):
         out[name] = foxglove_schema(name)
     return out
