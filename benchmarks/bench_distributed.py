@@ -24,7 +24,8 @@ from rich.table import Table
 import ntgdsl
 from ntgdsl import scenarios
 from ntgdsl.distributed import solve_distributed
-from ntgdsl.module_runners import ProcessRunner, serial
+from ntgdsl.batch import make_executor
+from ntgdsl.module_runners import ExecutorRunner, serial
 from ntgdsl.verify import verify
 
 
@@ -37,8 +38,8 @@ def row(name: str, mission: ntgdsl.Mission, workers: int, skip: bool) -> list[st
         return head + ["skipped"] + [""] * 6
     t0 = time.perf_counter()
     if workers > 1:
-        with ProcessRunner(workers) as runner:
-            d = solve_distributed(mission, runner=runner)
+        with make_executor(workers) as executor:
+            d = solve_distributed(mission, runner=ExecutorRunner(executor))
     else:
         d = solve_distributed(mission, runner=serial)
     td = time.perf_counter() - t0

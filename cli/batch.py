@@ -133,13 +133,13 @@ def _failed(path: str, o: Outcome) -> FileResult:
 
 def solve_files(files: list[Path], backend: str | None, log_targets: dict[Path, Path], rate: float, executor: Any,
                 show: Callable[[FileResult], None], quiet: bool = False, with_layout: bool = False,
-                on_iterate: Callable[..., None] | None = None, mode: str | None = None, workers: int = 1) -> int:
+                on_iterate: Callable[..., None] | None = None, mode: str | None = None, runner: Any = None) -> int:
     """Solve every file on ``executor``; ``show`` each result in input order as soon as it and the earlier ones
     are known (with ``record["log"]`` once its log is written, and ``record["layout"]`` with ``with_layout``:
     the Foxglove layout next to it); return the worst exit code. ``on_iterate`` (in this process only, i.e.
     with the serial executor) gets each SQP iteration and its iterate's plan (the live view). ``mode``
-    (centralized, distributed) overrides each mission's ``[solver] mode``; ``workers``: processes for a distributed
-    solve's modules (serial executor only).
+    (centralized, distributed) overrides each mission's ``[solver] mode``; ``runner``: where a distributed solve's
+    modules run (:class:`~ntgdsl.module_runners.ExecutorRunner`; serial executor only).
 
     A file that cannot be read, loaded or solved gives an ``invalid`` or ``error`` result and the others go on.
     """
@@ -165,7 +165,7 @@ def solve_files(files: list[Path], backend: str | None, log_targets: dict[Path, 
     for f in files:
         args: tuple[Any, ...] = (str(f), read_text(f), backend, rate if f in log_targets else None)
         estimate = logged_solve_time(log_targets[f]) if guess and f in log_targets else None
-        tasks.append(Task(solve_file, args + ((progress(str(f)), on_iterate) if serial else ()), {"mode": mode, "workers": workers},
+        tasks.append(Task(solve_file, args + ((progress(str(f)), on_iterate) if serial else ()), {"mode": mode, "runner": runner},
                           label=str(f), estimate=estimate))
     code = EXIT_OK
 

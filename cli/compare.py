@@ -58,6 +58,9 @@ def compare(
     isolate: Annotated[bool, typer.Option("--isolate/--in-process", help="Solve in a worker process that is killed "
                                           "when a solve overruns its time limit by far (1.5 x + 5 s), or in this "
                                           "process (no hard stop).")] = True,
+    modes: Annotated[str, typer.Option(
+        "--modes", help="Comma-separated planning modes: centralized, distributed (one NTG module per robot); each "
+        "backend in each mode is a column of its own, e.g. 'piqp (distributed)'.")] = "centralized",
     jobs: JobsOption = None,
     scheduler: SchedulerOption = None,
 ) -> None:
@@ -71,6 +74,7 @@ def compare(
     """
     from ntgdsl.backends import known_backend_syntax
     from ntgdsl.mission import load_mission
+    from ntgdsl.report.runner import column
     from ntgdsl.report import (
         HARD_LIMIT_FACTOR,
         HARD_LIMIT_GRACE,
@@ -88,6 +92,11 @@ def compare(
         error("--in-process solves in this process, one at a time: it cannot go with --jobs N or --scheduler")
         raise typer.Exit(EXIT_BAD_INPUT)
     names = parse_backends(backends)
+    mode_names = list(dict.fromkeys(x.strip() for x in modes.split(",") if x.strip()))
+    bad_modes = [x for x in mode_names if x not in ("centralized", "distributed")]
+    if bad_modes or not mode_names:
+        error(f"--modes: unknown mode {', '.join(map(repr, bad_modes)) or repr(modes)} (modes: centralized, distributed)")
+        raise typer.Exit(EXIT_BAD_INPUT)
     directory = output if output is not None else Path("logs") / f"compare-{datetime.now():%Y%m%d-%H%M%S}"
     if directory.exists() and not directory.is_dir():
         error(f"--output {directory} is a file; give a directory")
@@ -112,7 +121,7 @@ def compare(
             err.print(f"warning: {msg}; it is reported as unknown_backend", style="yellow", highlight=False,
                       markup=False)
 
-    total = len(missions) * len(names) * repeats
+    total = len(missions) * len(names) * len(mode_names) * repeats
     env = environment()  # date and source revision as the runs start
     t0 = time.perf_counter()
     interrupted = False
@@ -128,14 +137,15 @@ def compare(
                              f"  {run.mission} / {run.backend} #{run.repeat}: {run.status}")
 
         try:
-            runs = run_comparison(missions, names, repeats, time_limit, executor=executor, progress=progress)
+            runs = run_comparison(missions, names, repeats, time_limit, executor=executor, progress=progress,
+                                  modes=mode_names)
         except KeyboardInterrupt as e:
             runs = getattr(e, "runs", [])
             interrupted = True
     elapsed = time.perf_counter() - t0
     settings = {
-        "command": command_line(files, names, repeats, time_limit, directory, isolate, jobs, scheduler),
-        "files": [str(f) for f in files], "backends": names, "repeats": repeats, "time_limit": time_limit,
+        "command": command_line(files, names, repeats, time_limit, directory, isolate, jobs, scheduler, mode_names),
+        "files": [str(f) for f in files], "backends": [column(b, m) for b in names for m in mode_names], "repeats": repeats, "time_limit": time_limit,
         "hard_limit": HARD_LIMIT_FACTOR * time_limit + HARD_LIMIT_GRACE, "isolate": isolate,
         "elapsed": elapsed, "interrupted": interrupted, "parallel": parallel, "executor": where,
         "hard_stop": "drop" if scheduler is not None else "kill" if isolate else None, "jobs": jobs,

@@ -170,10 +170,9 @@ def solve(
     with_layout: Annotated[bool, typer.Option("--layout", help="Also write each log's Foxglove/Lichtblick layout "
                                                "next to it: <log stem>.layout.json (see `ntg layout`).")] = False,
     mode: Annotated[Optional[Mode], typer.Option("--mode", help="centralized: one NLP over every robot; distributed: "
-                                                 "one NTG module per robot and a coordinator (rounds); default: "
-                                                 "the mission's [solver] mode.", case_sensitive=False)] = None,
-    workers: Annotated[int, typer.Option("--workers", help="Distributed mode: processes for each round's modules "
-                                         "(default 1: this process).")] = 1,
+                                                 "one NTG module per robot and a coordinator (rounds), each round's "
+                                                 "modules on --jobs / --scheduler (the files one after another); "
+                                                 "default: the mission's [solver] mode.", case_sensitive=False)] = None,
     jobs: JobsOption = None,
     scheduler: SchedulerOption = None,
     live: LiveOption = None,
@@ -189,6 +188,8 @@ def solve(
     iterate's paths on /scene), then the written log is played once at --speed.
     """
     from cli.batch import executor_for, solve_files
+    from ntgdsl.batch import Serial
+    from ntgdsl.module_runners import ExecutorRunner
 
     if backend is not None:
         from ntgdsl.backends import known_backend_syntax
@@ -198,13 +199,6 @@ def solve(
             raise typer.Exit(EXIT_BAD_INPUT)
     if with_layout and no_log:
         error("--layout is written next to the log; drop --no-log")
-        raise typer.Exit(EXIT_BAD_INPUT)
-    if workers < 1:
-        error(f"--workers must be >= 1, got {workers}")
-        raise typer.Exit(EXIT_BAD_INPUT)
-    if workers > 1 and (jobs is not None or scheduler is not None):
-        error("--workers runs one mission's modules in processes of this machine; it does not combine with "
-              f"{'--jobs' if jobs is not None else '--scheduler'} (missions in parallel)")
         raise typer.Exit(EXIT_BAD_INPUT)
     speed, linger = check_live_options(live, speed, linger)
     channels = []
@@ -235,9 +229,12 @@ def solve(
             _print_result(r, as_json)
             logs.append(r.record.get("log"))
 
+        # distributed: the executor runs each round's modules, the files go one after another in this process
+        modules = mode is Mode.distributed and (jobs is not None or scheduler is not None)
         with executor_for(jobs, scheduler) as executor:
-            code = solve_files(files, backend, targets, rate, executor, show, quiet=as_json, with_layout=with_layout,
-                               on_iterate=on_iterate, mode=None if mode is None else mode.value, workers=workers)
+            code = solve_files(files, backend, targets, rate, Serial() if modules else executor, show, quiet=as_json,
+                               with_layout=with_layout, on_iterate=on_iterate, mode=None if mode is None else mode.value,
+                               runner=ExecutorRunner(executor) if modules else None)
         if on_iterate is not None and logs and logs[0]:
             play(server, Path(logs[0]), speed, linger, skip=["/solver/iterations"])  # those went live already
     raise typer.Exit(code)

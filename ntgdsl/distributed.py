@@ -150,9 +150,11 @@ def _result(v: np.ndarray, state: _Coordinator, status: Status, message: str,
             outcomes: list[ModuleOutcome] | None = None, rounds: list[Round] | None = None) -> SqpResult:
     history = [it for r in (state.histories if outcomes is not None else []) for it in r]
     violation = max([o.violation for o in outcomes or []] + [rounds[-1].separation if rounds else 0.0, 0.0])
+    # the modules' QP times and iterations, summed (on several processes they overlap: their sum exceeds the wall time)
     return SqpResult(status, v, state.tr.cost(v), violation, history,
                      [o.message for o in outcomes or [] if o.status is not Status.CONVERGED],
-                     state.backend, 0.0, message=message,
+                     state.backend, 0.0, sum(it.build_time for it in history), sum(it.qp_time for it in history),
+                     sum(it.qp_iterations for it in history), message=message,
                      extras={"mode": "distributed", "rounds": len(rounds or []) - 1})
 
 
@@ -344,7 +346,7 @@ class _Coordinator:
         self._grid(v)
         t = time.perf_counter()
         rd = Round(k, self.disagreement, self._shortfall, self.tr.cost(v), sum(o.iterations for o in outcomes),
-                   2 * len(self.modules), pinned, self.rho if not pinned else 0.0,
+                   (2 if k else 1) * len(self.modules), pinned, self.rho if not pinned else 0.0,
                    sum(o.status is Status.CONVERGED for o in outcomes), t - getattr(self, "_t_round", t))
         self._t_round = t
         log.debug("round %d: disagreement %.3g s, separation shortfall %.3g m, cost %.6g, %d iterations", k,

@@ -26,7 +26,7 @@ class Round:
     iterations
         SQP iterations of all modules.
     messages
-        Messages exchanged (a proposal to each module and its plan back).
+        Messages exchanged: a proposal to each module and its plan back (round 0: the initial guess sent out).
     pinned
         Whether the coupled times were pinned.
     rho

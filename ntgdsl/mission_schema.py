@@ -404,6 +404,14 @@ class Mission(_Model):
                             sv.penalty if sv.penalty is not None else 100.0 / f,
                             sv.feasibility_tolerance if sv.feasibility_tolerance is not None else 1e-4 * f)
 
+    def solver_with_scales(self) -> SolverSettings:
+        """The ``[solver]`` table with its lengths written in (:attr:`solver_scales`), for a part of this mission (a
+        re-solve's remaining mission, one robot's module) to solve with the whole mission's lengths rather than
+        those of its own, shorter legs."""
+        sc = self.solver_scales
+        return self.solver.model_copy(update={"trust_radius": sc.trust_radius, "penalty": sc.penalty,
+                                              "feasibility_tolerance": sc.feasibility_tolerance})
+
     @property
     def length_scale(self) -> float:
         """The mission's own length [m]: the median leg of the robots' routes (start, then each activity's

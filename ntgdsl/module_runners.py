@@ -1,18 +1,18 @@
-"""Where a round's modules run (:data:`ntgdsl.distributed.Runner`): in this process, or in worker processes.
+"""Where a round's modules run (:data:`ntgdsl.distributed.Runner`): in this process, or on an executor.
 
 A runner is called as ``runner(solve_module, tasks)`` and returns the outcomes in task order. Modules of one round
-are independent (each plans against the last broadcasts), so they may run anywhere; the tasks and outcomes are
-plain data that pickle.
+are independent (each plans against the last broadcasts), so they may run anywhere: :class:`ExecutorRunner` hands
+them to any executor of :mod:`ntgdsl.batch` (worker processes of this machine, a Dask cluster), whose workers
+live as long as it is open, so that rounds do not pay for starting them. Tasks and outcomes are plain data that
+pickle.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import sys
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
-from types import TracebackType
+from typing import Any
 
+from ntgdsl.errors import BatchError
 from ntgdsl.robot_modules import ModuleOutcome, ModuleTask
 
 
@@ -21,32 +21,27 @@ def serial(fn: Callable[[ModuleTask], ModuleOutcome], tasks: list[ModuleTask]) -
     return [fn(t) for t in tasks]
 
 
-class ProcessRunner:
-    """A round's modules on ``workers`` processes of this machine (forked on Linux: no second import).
+class ExecutorRunner:
+    """A round's modules on an open executor (:func:`ntgdsl.batch.make_executor`: ``ProcessPool``, ``DaskCluster``).
 
-    Use as a context manager; the workers live until it closes, so that rounds do not pay for starting them.
+    A module whose worker died is run once more (:func:`ntgdsl.batch.run_tasks`); one that fails again, or
+    raises, ends the solve with :class:`~ntgdsl.errors.BatchError` naming the module.
     """
 
-    def __init__(self, workers: int) -> None:
-        if workers < 1:
-            raise ValueError(f"workers must be >= 1, got {workers}")
-        self.workers = workers
-        self._pool: ProcessPoolExecutor | None = None
+    def __init__(self, executor: Any) -> None:
+        self.executor = executor
 
-    def __enter__(self) -> ProcessRunner:
-        method = "fork" if sys.platform.startswith("linux") else "spawn"
-        self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method))
-        return self
-
-    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None) -> None:
-        assert self._pool is not None
-        self._pool.shutdown(wait=kind is None, cancel_futures=kind is not None)
-        self._pool = None
+    @property
+    def description(self) -> str:
+        """Where the modules run, in words."""
+        return str(getattr(self.executor, "description", type(self.executor).__name__))
 
     def __call__(self, fn: Callable[[ModuleTask], ModuleOutcome], tasks: list[ModuleTask]) -> list[ModuleOutcome]:
-        if self._pool is None:
-            raise RuntimeError("ProcessRunner is used outside its `with` block")
-        # the longest modules (most variables) first, so that one does not start last and run alone
-        order = sorted(range(len(tasks)), key=lambda i: -len(tasks[i].module.columns))
-        futures = {i: self._pool.submit(fn, tasks[i]) for i in order}
-        return [futures[i].result() for i in range(len(tasks))]
+        from ntgdsl.batch import Task, run_tasks
+
+        outcomes = run_tasks([Task(fn, (t,), label=t.module.name) for t in tasks], self.executor)
+        bad = [(t, o) for t, o in zip(tasks, outcomes) if not o.ok]
+        if bad:
+            t, o = bad[0]
+            raise BatchError(f"module {t.module.name}: {o.status.value}: {o.message}")
+        return [o.value for o in outcomes]

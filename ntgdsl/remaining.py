@@ -267,10 +267,7 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
             notes.append(f"formation '{f.name}' left out of the re-solve at t = {at:.2f} s: its members are not all "
                          "still on their way to it or in it together")
     # solver lengths as the whole mission's (the remaining legs are shorter than the mission's own length)
-    scales = mission.solver_scales
-    solver = mission.solver.model_copy(update={"trust_radius": scales.trust_radius, "penalty": scales.penalty,
-                                               "feasibility_tolerance": scales.feasibility_tolerance})
-    rem = rem.model_copy(update={"formations": formations, "solver": solver})
+    rem = rem.model_copy(update={"formations": formations, "solver": mission.solver_with_scales()})
 
     # origins, elapsed time and the warm start, segment by segment
     p = basis.n_coefficients

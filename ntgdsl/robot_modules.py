@@ -95,9 +95,7 @@ def build_modules(mission: Mission, network: TemporalNetwork, coupled: np.ndarra
         Whole-mission ids of the time points that relations between modules name.
     """
     tl = network.timeline
-    scales = mission.solver_scales
-    solver = mission.solver.model_copy(update={"trust_radius": scales.trust_radius, "penalty": scales.penalty,
-                                               "feasibility_tolerance": scales.feasibility_tolerance})
+    solver = mission.solver_with_scales()
     index = {r.name: i for i, r in enumerate(mission.robots)}
     p = mission.spline.coefficients
     whole = Layout(p, tl.n_segments)

@@ -106,7 +106,7 @@ def logged_solve_time(log: str | Path) -> float | None:
 def solve_file(path: str, text: str | None, backend: str | None = None, log_rate: float | None = None,
                on_iteration: Callable[[Iteration], None] | None = None,
                on_iterate: Callable[[Iteration, Solution], None] | None = None, mode: str | None = None,
-               workers: int = 1) -> FileResult:
+               runner: Any = None) -> FileResult:
     """Load, plan and (optionally) log one mission; never raises for the mission's sake.
 
     Parameters
@@ -126,9 +126,9 @@ def solve_file(path: str, text: str | None, backend: str | None = None, log_rate
         see :func:`ntgdsl.solve.solve`).
     mode
         ``centralized`` or ``distributed``: overrides the mission's ``[solver] mode``.
-    workers
-        Distributed mode: processes for each round's modules (1: this process;
-        :class:`~ntgdsl.module_runners.ProcessRunner`). Not inside a worker of a batch.
+    runner
+        Distributed mode: where each round's modules run (:class:`~ntgdsl.module_runners.ExecutorRunner`);
+        default this process. Only in the calling process (it holds an open executor).
 
     Returns
     -------
@@ -144,12 +144,10 @@ def solve_file(path: str, text: str | None, backend: str | None = None, log_rate
         mission = loads_mission(text, source=str(path)) if text is not None else load_mission(path)
         if mode is not None:
             mission = mission.model_copy(update={"solver": mission.solver.model_copy(update={"mode": mode})})
-        if mission.solver.mode == "distributed" and workers > 1:
+        if mission.solver.mode == "distributed" and runner is not None:
             from ntgdsl.distributed import solve_distributed
-            from ntgdsl.module_runners import ProcessRunner
 
-            with ProcessRunner(workers) as runner:
-                sol = solve_distributed(mission, backend, runner=runner)
+            sol = solve_distributed(mission, backend, runner=runner)
         else:
             sol = solve(mission, backend, on_iteration=on_iteration, on_iterate=on_iterate)
     except (MissionError, TemporalInconsistency) as e:

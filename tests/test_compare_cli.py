@@ -84,6 +84,34 @@ def test_compare_bad_mission_exits_2_before_solving(tmp_path, mission_file):
     assert not out.exists()
 
 
+def test_compare_modes_side_by_side(tmp_path):
+    """--modes centralized,distributed: each backend in each mode is a column; the distributed rows carry their
+    rounds and messages, and both plans pass the checker (a mission whose modules share no coupling: the costs agree)."""
+    path = tmp_path / "pair.toml"
+    path.write_text(small.two_robots_before(), encoding="utf-8")
+    out = tmp_path / "report"
+    res = runner.invoke(app, ["compare", str(path), "-b", "piqp", "--modes", "centralized,distributed", "-n", "1",
+                              "--in-process", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    with (out / "results.csv").open(encoding="utf-8") as f:
+        rows = {r["backend"]: r for r in csv.DictReader(f)}
+    assert set(rows) == {"piqp", "piqp (distributed)"}
+    c, d = rows["piqp"], rows["piqp (distributed)"]
+    assert (c["mode"], d["mode"]) == ("centralized", "distributed")
+    assert c["verified"] == d["verified"] == "True"
+    assert int(c["rounds"]) == 0 and int(d["rounds"]) >= 1 and int(d["messages"]) == 2 + 4 * int(d["rounds"])
+    assert abs(float(d["cost"]) / float(c["cost"]) - 1) <= 0.01
+    md = (out / "report.md").read_text(encoding="utf-8")
+    assert "| piqp (distributed) | converged | 1/1 |" in md and f"piqp (distributed): {d['rounds']} rounds" in md
+    assert "--modes centralized,distributed" in md
+
+
+def test_compare_unknown_mode_exits_2(tmp_path, mission_file):
+    res = runner.invoke(app, ["compare", str(mission_file), "--modes", "central", "-o", str(tmp_path / "r")])
+    assert res.exit_code == 2
+    assert "--modes: unknown mode 'central' (modes: centralized, distributed)" in res.stderr
+
+
 @pytest.mark.parametrize("args", [["--time-limit", "0"], ["--repeats", "0"], ["--backends", " , "]])
 def test_compare_bad_options_exit_2(tmp_path, mission_file, args):
     """A non-positive time limit, zero repeats or an empty backend list are usage errors."""

@@ -309,3 +309,36 @@ def test_cli_distributed_json_and_log_rounds(tmp_path):
             rounds.append(msg)
     assert [r["cost"] for r in rounds] == [r["cost"] for r in d["rounds"]]
     assert "ntg.Round" in seen
+
+
+def test_cli_distributed_modules_on_worker_processes(tmp_path):
+    """``--mode distributed --jobs 2``: each round's modules run on two worker processes; the plan is the one made
+    in this process (the rounds do not depend on where the modules run)."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from cli.main import app
+
+    src = tmp_path / "pair.toml"
+    src.write_text(small.two_robots_before())
+    res = CliRunner().invoke(app, ["solve", str(src), "--mode", "distributed", "--jobs", "2", "--json", "--no-log"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output.strip().splitlines()[-1])
+    here = solve_distributed(small.load("two_robots_before"))
+    assert d["status"] == "converged" and len(d["rounds"]) == len(here.rounds)
+    assert d["cost"] == pytest.approx(here.cost, rel=1e-12)
+
+
+def _broken_module(task):
+    raise RuntimeError(f"no plan for {task.module.name}")
+
+
+def test_a_module_that_raises_ends_the_solve_naming_it():
+    from ntgdsl.batch import Serial
+    from ntgdsl.errors import BatchError
+    from ntgdsl.module_runners import ExecutorRunner
+
+    m = small.load("two_robots_before")
+    with pytest.raises(BatchError, match=r"module r1: raised: .*no plan for r1"):
+        solve_distributed(m, runner=lambda fn, tasks: ExecutorRunner(Serial())(_broken_module, tasks))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import statistics
 from typing import Any
 
 from ntgdsl.report.formatting import first_line, number
@@ -106,6 +107,12 @@ def markdown(summary: Summary, meta: dict[str, Any], figures: dict[str, str]) ->
                      f"{_span(c.wall_q1, c.wall_q3)} | {_ms(c.build)} | {_ms(c.qp)} | {_ms(c.rest)} | {_ms(c.pre)} | "
                      f"{number(c.cost, '.8g')} | {_gap(c)} | {number(c.max_violation, '.2g')} |")
         L.append("")
+        rounds = [f"{c.backend}: {statistics.median(r.rounds for r in c.runs):g} rounds, "
+                  f"{statistics.median(r.messages for r in c.runs):g} messages" for c in cells
+                  if c.runs and c.runs[0].mode == "distributed"]
+        if rounds:
+            L += ["Distributed (one NTG module per robot; SQP it: all modules'; median over the repeats): "
+                  + "; ".join(rounds) + ".", ""]
         if m in figures:
             L += [f"![convergence of {m}]({figures[m]})", ""]
     L += ["Columns: *SQP it*, *QP it* (solver iterations summed over the SQP; n/a when the backend does not report "

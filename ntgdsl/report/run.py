@@ -61,6 +61,11 @@ class Run:
         Largest excess of a failed independent check [m], [m/s] or [s]; 0 when all checks pass.
     skipped
         True for a repeat not run because an earlier repeat of the same cell hit the time limit.
+    mode
+        ``centralized`` (one NLP) or ``distributed`` (one NTG module per robot; ``backend`` then reads
+        ``<backend> (distributed)``).
+    rounds, messages
+        Distributed mode: the coordinator's rounds and the messages exchanged with the modules (0 otherwise).
     history
         Per SQP iteration: ``k, cost, violation, merit, penalty, trust_radius, accepted, qp_status,
         qp_iterations, qp_time, build_time, rows`` (see :class:`ntgdsl.sqp_result.Iteration`).
@@ -86,6 +91,9 @@ class Run:
     sqp_violation: float = math.nan
     max_violation: float = math.nan
     skipped: bool = False
+    mode: str = "centralized"
+    rounds: int = 0
+    messages: int = 0
     history: list[dict[str, Any]] = field(default_factory=list)
 
     @property

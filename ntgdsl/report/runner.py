@@ -55,12 +55,19 @@ def with_time_limit(mission: Mission, time_limit: float | None) -> Mission:
     return mission.model_copy(update={"solver": mission.solver.model_copy(update={"time_limit": time_limit})})
 
 
-def run_once(mission: Mission, backend: str, time_limit: float | None = None, *, label: str | None = None,
-             repeat: int = 1) -> Run:
-    """Solve ``mission`` with ``backend`` under ``time_limit`` [s] and verify the result; never raises an Exception.
+def column(backend: str, mode: str) -> str:
+    """The report's column of a backend in a mode: ``piqp``, or ``piqp (distributed)``."""
+    return backend if mode == "centralized" else f"{backend} ({mode})"
 
-    The SQP stops at its first iteration past the limit with ``time_limit``. A converged run that
-    ends past the limit keeps ``converged`` but does not count as a success.
+
+def run_once(mission: Mission, backend: str, time_limit: float | None = None, *, label: str | None = None,
+             repeat: int = 1, mode: str = "centralized") -> Run:
+    """Solve ``mission`` with ``backend`` under ``time_limit`` [s] in ``mode`` (centralized, distributed) and verify
+    the result; never raises an Exception.
+
+    The SQP stops at its first iteration past the limit with ``time_limit`` (distributed: the limit bounds each
+    module's SQP; the run is timed as a whole). A converged run that ends past the limit keeps ``converged`` but
+    does not count as a success.
     """
     import ntgdsl
     from ntgdsl.errors import UnknownBackend
@@ -68,8 +75,10 @@ def run_once(mission: Mission, backend: str, time_limit: float | None = None, *,
     from ntgdsl.verify import verify
 
     name = label or mission.name
-    run = Run(name, str(mission.source), backend, repeat, status="")
+    run = Run(name, str(mission.source), column(backend, mode), repeat, status="", mode=mode)
     m = with_time_limit(mission, time_limit) if time_limit is not None else mission
+    if m.solver.mode != mode:
+        m = m.model_copy(update={"solver": m.solver.model_copy(update={"mode": mode})})
     prime_backend(backend)
     t0 = time.perf_counter()
     try:
@@ -93,6 +102,8 @@ def run_once(mission: Mission, backend: str, time_limit: float | None = None, *,
     run.sqp_iterations, run.qp_iterations, run.qp_setups = int(r.iterations), int(r.qp_iterations), int(r.setups)
     run.cost, run.sqp_violation = float(r.cost), float(r.violation)
     run.history = [_iteration_dict(it) for it in r.history]
+    rounds = getattr(sol, "rounds", [])
+    run.rounds, run.messages = max(len(rounds) - 1, 0), sum(rd.messages for rd in rounds)
     try:
         rep = verify(sol)
         run.verified, run.max_violation = bool(rep.ok), float(rep.max_violation)
@@ -129,8 +140,10 @@ def _as_run(outcome: Outcome, label: str, source: str, backend: str, repeat: int
 
 def run_comparison(missions: Sequence[Mission], backends: Sequence[str], repeats: int = 3,
                    time_limit: float | None = 60.0, *, isolate: bool = True, executor: Executor | None = None,
-                   progress: Callable[[Run | None, str], None] | None = None) -> list[Run]:
-    """Solve every mission with every backend ``repeats`` times; the runs in (mission, backend, repeat) order.
+                   progress: Callable[[Run | None, str], None] | None = None,
+                   modes: Sequence[str] = ("centralized",)) -> list[Run]:
+    """Solve every mission with every backend in every mode ``repeats`` times; the runs in (mission, backend, mode,
+    repeat) order.
 
     The repeats of one (mission, backend) run one after the other; different cells run in
     parallel when the executor has several workers (one solve per worker process at a time).
@@ -155,6 +168,8 @@ def run_comparison(missions: Sequence[Mission], backends: Sequence[str], repeats
     progress
         Called as ``progress(None, "mission / backend #k")`` when a run starts and ``progress(run, "")``
         when it ends (skipped repeats too).
+    modes
+        ``centralized``, ``distributed``: each backend in each mode, as its own column (:func:`column`).
 
     Returns
     -------
@@ -168,23 +183,26 @@ def run_comparison(missions: Sequence[Mission], backends: Sequence[str], repeats
         raise ValueError(f"repeats must be >= 1, got {repeats}")
     hard = None if time_limit is None else HARD_LIMIT_FACTOR * time_limit + HARD_LIMIT_GRACE
     labels = mission_labels(missions)
-    cells = [(m, label, b, k) for m, label in zip(missions, labels) for b in backends for k in range(1, repeats + 1)]
-    tasks = [Task(run_once, (m, b, time_limit), {"label": label, "repeat": k}, after=i - 1 if k > 1 else None,
-                  timeout=hard, label=f"{label} / {b} #{k}") for i, (m, label, b, k) in enumerate(cells)]
+    cells = [(m, label, b, mode, k) for m, label in zip(missions, labels) for b in backends for mode in modes
+             for k in range(1, repeats + 1)]
+    tasks = [Task(run_once, (m, b, time_limit), {"label": label, "repeat": k, "mode": mode},
+                  after=i - 1 if k > 1 else None, timeout=hard, label=f"{label} / {column(b, mode)} #{k}")
+             for i, (m, label, b, mode, k) in enumerate(cells)]
     runs: dict[int, Run] = {}
 
     def as_run(o: Outcome) -> Run:
         if o.index not in runs:
-            m, label, b, k = cells[o.index]
-            runs[o.index] = _as_run(o, label, str(m.source), b, k)
+            m, label, b, mode, k = cells[o.index]
+            runs[o.index] = _as_run(o, label, str(m.source), column(b, mode), k)
+            runs[o.index].mode = mode
         return runs[o.index]
 
     def skip(i: int, prev: Outcome) -> Run | None:
         before = as_run(prev)
         if before.status not in (TIME_LIMIT, UNKNOWN_BACKEND):
             return None
-        m, label, b, k = cells[i]
-        return Run(label, str(m.source), b, k, before.status, skipped=True,
+        m, label, b, mode, k = cells[i]
+        return Run(label, str(m.source), column(b, mode), k, before.status, skipped=True, mode=mode,
                    message=f"not run: repeat {before.repeat} ended with {before.status}")
 
     def started(i: int, attempt: int) -> None:
@@ -210,11 +228,14 @@ def run_comparison(missions: Sequence[Mission], backends: Sequence[str], repeats
 
 
 def command_line(files: Sequence[str | Path], backends: Sequence[str], repeats: int, time_limit: float | None,
-                 directory: Path, isolate: bool, jobs: int | None = None, scheduler: str | None = None) -> str:
+                 directory: Path, isolate: bool, jobs: int | None = None, scheduler: str | None = None,
+                 modes: Sequence[str] = ("centralized",)) -> str:
     """The ``ntg compare`` command that reproduces a comparison."""
     import shlex
 
     parts = ["ntg", "compare", *[str(f) for f in files], "--backends", ",".join(backends), "--repeats", str(repeats)]
+    if tuple(modes) != ("centralized",):
+        parts += ["--modes", ",".join(modes)]
     if time_limit is not None:
         parts += ["--time-limit", f"{time_limit:g}"]
     parts += ["-o", str(directory)]
