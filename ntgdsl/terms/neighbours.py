@@ -193,7 +193,7 @@ class NeighbourTerm(Term):
         self.robot = cat["robot"].astype(int)
         self.ids = np.arange(len(self.g))
         self.B = tr.basis.collocation(self.tau, 0).toarray() if len(self.g) else np.zeros((0, p))
-        # the robot's segments before a row's segment (their durations move its time), as a 0/1 matrix per row
+        # each row's segment's place in its robot's timeline: the durations before it move the row's time
         local = np.array([s.index for s in tr.timeline.segments])
         self._local = local[self.g] if len(self.g) else np.zeros(0, int)
 
