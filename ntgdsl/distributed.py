@@ -182,6 +182,8 @@ class _Coordinator:
                                   if gnode[e.u] >= 0 and gnode[e.v] >= 0 and gnode[e.u] != gnode[e.v]]
         self.coupled = np.array(sorted({e.u for e in self.cross} | {e.v for e in self.cross}), dtype=int)
         self.modules: list[Module] = build_modules(mission, self.network, self.coupled)
+        # per module, where its coupled time points are in ``coupled`` (sorted)
+        self.slots = [np.searchsorted(self.coupled, m.nodes) for m in self.modules]
         self.z = np.zeros(len(self.coupled))
         self.u = np.zeros(len(self.coupled))
         self.cut_lo = np.full(len(self.coupled), -np.inf)
@@ -234,10 +236,9 @@ class _Coordinator:
         times within those bounds. None (the bounds dropped): there are none.
         """
         y = self._times(outcomes)
-        pos = {int(v): i for i, v in enumerate(self.coupled)}
         out = list(outcomes)
         for g, (m, o) in enumerate(zip(self.modules, outcomes)):
-            idx = np.array([pos[int(v)] for v in m.nodes], dtype=int)
+            idx = self.slots[g]
             if o.status is not Status.CONVERGED:
                 out[g] = self.good[g]
                 T = self.good[g].v[-m.network.timeline.n_segments:]
@@ -259,16 +260,9 @@ class _Coordinator:
     def _times(self, outcomes: list[ModuleOutcome]) -> np.ndarray:
         """The coupled times of the modules' plans, in the coordinator's order [s]."""
         y = np.zeros(len(self.coupled))
-        pos = {int(v): i for i, v in enumerate(self.coupled)}
-        for m, o in zip(self.modules, outcomes):
-            T = o.v[-m.network.timeline.n_segments:]
-            for v, t in zip(m.nodes, m.A @ T):
-                y[pos[int(v)]] = t
+        for idx, m, o in zip(self.slots, self.modules, outcomes):
+            y[idx] = m.A @ o.v[-m.network.timeline.n_segments:]
         return y
-
-    def _module_times(self, m: Module, w: np.ndarray) -> np.ndarray:
-        pos = {int(v): i for i, v in enumerate(self.coupled)}
-        return np.array([w[pos[int(v)]] for v in m.nodes])
 
     # ------------------------------------------------------------------ rounds
     def round0(self) -> list[ModuleOutcome]:
@@ -303,7 +297,7 @@ class _Coordinator:
         horizon = self._horizon
         tasks = []
         for i, m in enumerate(self.modules):
-            w = None if free else self._module_times(m, self.z if pinned else self.z - self.u)
+            w = None if free else (self.z if pinned else self.z - self.u)[self.slots[i]]
             tasks.append(ModuleTask(m, prev[i].v, self.references[i], w, None if pinned else self.rho,
                                     planes.get(i, {}), horizon, self.backend))
         out = list(self.run(solve_module, tasks))
