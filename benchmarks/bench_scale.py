@@ -43,7 +43,7 @@ def row(name: str, mission: ntgdsl.Mission, backend: str, repeats: int) -> list[
     near = len(np.unique(sep.values(sol.v)[0] // _BIG)) if sep is not None else 0
     share = sol.result.qp_time / sol.solve_time if sol.solve_time else 0.0
     return [name, str(tr.layout.n), str(n * (n - 1) // 2), str(near), str(max((i.rows for i in h), default=0)),
-            sol.status.value, str(sol.iterations), str(sum(not i.accepted for i in h)),
+            sol.status.value, str(sol.iterations), str(sum(not (i.accepted or i.stopped) for i in h)),
             f"{statistics.median(times):.2f}", f"{share:.0%}", f"{sol.cost:.1f}", f"{verify(sol).max_violation:.1e}"]
 
 

@@ -307,6 +307,7 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
                 C, T = left
             # start where the robot is: shift the old curve, fading out along it
             C = C + (np.asarray(state.position) - C[:, 0])[:, None] * (1.0 - basis.greville)[None, :]
+            C[:, 0] = state.position  # exactly (C0 + (x - C0) may round off x): the start rows hold at the warm start
             v0[c.x], v0[c.y], v0[c.T] = C[0], C[1], T
             ref, was = refs.get(robot.name, {}).get(seg.name, (T, T))
             reference[g] = ref * T / was if left is not None and was > 0 else T

@@ -123,17 +123,21 @@ def sample_pieces(mission: Mission, pieces: list[list[PlanPiece]], segments: lis
         starts = np.array([p.start for p in ps])
         k = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(ps) - 1)
         parked = times >= ps[-1].until
+        still = parked.copy()  # at rest: after the last piece, and on a hold
         st: dict[str, Any] = {}
         for i in np.unique(k):
             sel = k == i
             p = ps[i]
             tau = p.tau(np.where(parked[sel], p.until, times[sel]))
             s = model.state(robot, basis, p.cx, p.cy, p.duration, tau)
+            if p.hold:  # standing still exactly where it is (a basis row's sum is 1 only to rounding)
+                s = {**s, "x": np.full(len(tau), p.cx[0]), "y": np.full(len(tau), p.cy[0])}
+                still[sel] = True
             for key, val in s.items():
                 st.setdefault(key, np.zeros(len(times)))[sel] = val
         for key in ("vx", "vy", "ax", "ay", "turn_rate"):
             if key in st:
-                st[key][parked] = 0.0
+                st[key][still] = 0.0
         names = np.array([ps[i].segment for i in k], dtype=object)
         names[parked] = "done"
         st["segment"] = names
@@ -292,7 +296,9 @@ def postponed(solution: AnySolution, robot: str, t: float, d: float) -> Replanne
             out.append(PlanPiece(under_way.name, t, d, t + d, at_rest[0], at_rest[1], True))
             tau = (t - p.start) / p.duration
             R = basis.restriction(tau) if tau > 0 else np.eye(basis.n_coefficients)
-            out.append(PlanPiece(p.segment, t + d, p.duration * (1 - tau), p.until + d, R @ p.cx, R @ p.cy, p.hold))
+            cx, cy = R @ p.cx, R @ p.cy
+            cx[0], cy[0] = at_rest[0, 0], at_rest[1, 0]  # on from exactly where it stood (R keeps it to rounding)
+            out.append(PlanPiece(p.segment, t + d, p.duration * (1 - tau), p.until + d, cx, cy, p.hold))
             continue
         if p.start == t and (not out or out[-1].until <= t):
             out.append(PlanPiece(under_way.name, t, d, t + d, at_rest[0], at_rest[1], True))

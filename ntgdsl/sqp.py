@@ -58,6 +58,11 @@ class Sqp:
     at the default) gets one exact :meth:`polish` step."""
     stall_steps = 3
     """Accepted steps over which the stall test measures progress."""
+    negligible = 1e-3
+    """A QP at a feasible iterate whose step would decrease the merit by less than this fraction of the stopping
+    test's (``[solver] tolerance``, relative) ends the SQP there, the step not taken and its merit not evaluated.
+    The stopping test's own steps are kept: they can still move a plan by 0.1 m in a flat valley (the shared
+    tower's last step)."""
 
     def __init__(self, tr: Transcription, backend: QPBackend | None = None) -> None:
         self.tr = tr
@@ -252,11 +257,19 @@ class Sqp:
             rest = mu * (V - self.tr.linear_violation(v)) - kept  # the QP's linear rows are hard: mended by d
             model = J + g @ d + 0.5 * dHd + float(self.model.row_penalty @ rows.violation(lin)) + max(rest, 0.0)
             predicted = phi - model
+            step = float(np.max(np.abs(d) / self.model.scale)) if n else 0.0
+            if (predicted <= self.negligible * s.tolerance * max(1.0, abs(phi)) and feasible
+                    and self.tr.linear_violation(v) <= self.feasibility_tolerance):
+                # the QP finds nothing worth a step at a feasible iterate: v is the solution (the trial's merit
+                # would only say so again; a warm re-solve with nothing changed saves one of its two evaluations)
+                record(Iteration(k, J, self.max_violation(vals), phi, mu, radius, step, predicted, 0.0, 0.0, False,
+                                 res.status.value, res.iterations, res.solve_time, tb + res.setup_time, qp.m, stopped=True))
+                status = Status.CONVERGED
+                break
             v_try = v + d
             phi_t, J_t, V_t, vals_t = self.merit(v_try, mu, radius)
             actual = phi - phi_t
             ratio = actual / predicted if predicted > 0 else (1.0 if actual >= 0 else -1.0)
-            step = float(np.max(np.abs(d) / self.model.scale)) if n else 0.0
             # rows violated at the trial but not in this QP: watch them from now on; they call for the QP again only
             # if d breaks their model (else that QP has the same solution: 8 crossing robots, 28 -> 25 iterations)
             new_rows = self.model.grow_sticky(v, rows, vals_t, d)

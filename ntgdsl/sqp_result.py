@@ -31,7 +31,12 @@ class Status(Enum):
 
 @dataclass(frozen=True)
 class Iteration:
-    """One SQP iteration (units: cost as the mission's, violation [m], times [s])."""
+    """One SQP iteration (units: cost as the mission's, violation [m], times [s]).
+
+    ``accepted``: the QP's step became the iterate. ``stopped``: the SQP ended at the iterate, as the QP's step
+    would decrease the merit by a negligible amount (:attr:`ntgdsl.sqp.Sqp.negligible`); that step is not taken
+    (``accepted`` False) and its merit is not evaluated (``actual`` and ``ratio`` 0).
+    """
 
     k: int
     cost: float
@@ -49,6 +54,7 @@ class Iteration:
     qp_time: float
     build_time: float
     rows: int
+    stopped: bool = False
 
 
 @dataclass

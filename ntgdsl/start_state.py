@@ -59,11 +59,13 @@ def plan_state(mission: Mission, pieces: list[PlanPiece], at: float) -> RobotSta
     starts = [p.start for p in pieces]
     p = pieces[max(bisect_right(starts, at) - 1, 0)]
     tau = np.array([p.tau(min(at, p.until))])
-    b0, b1 = basis.collocation_dense(tau)[0], basis.collocation_dense(tau, 1)[0]
-    pos = (float(b0 @ p.cx), float(b0 @ p.cy))
+    # the basis rows the models' ``state`` samples a plan with (de Boor), so that a re-solve starts exactly where
+    # the plan's samples have the robot (the power-basis rows differ by rounding: 1e-12 m at 150 m)
+    b0, b1 = basis.collocation(tau), basis.collocation(tau, 1)
+    pos = (float((b0 @ p.cx)[0]), float((b0 @ p.cy)[0]))
     if at >= pieces[-1].until:
         return RobotState(pos)
-    vel = (float(b1 @ p.cx) / p.duration, float(b1 @ p.cy) / p.duration)
+    vel = (float((b1 @ p.cx)[0]) / p.duration, float((b1 @ p.cy)[0]) / p.duration)
     heading = math.atan2(vel[1], vel[0]) if math.hypot(*vel) > 1e-9 else None
     return RobotState(pos, vel, heading, p.until - at if p.hold else 0.0)
 

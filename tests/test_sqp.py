@@ -401,3 +401,27 @@ def test_linear_rows_that_contradict_each_other_end_infeasible_and_say_so() -> N
     assert res.status.value == "infeasible"
     assert "the linear constraints cannot all hold together" in res.message
     assert res.iterations == 1
+
+
+def test_a_negligible_qp_step_ends_the_sqp_at_its_iterate(paper_mission_path, monkeypatch) -> None:
+    """A QP whose step would decrease the merit by less than ``Sqp.negligible`` of the stopping tolerance, at a
+    feasible iterate, ends the SQP there, the step not taken: the paper mission's solve ends so, at a cost within
+    that of the solve that takes every step; and a solve started at that optimum takes one QP and returns the very
+    same point, which the checker passes."""
+    from ntgdsl.verify import verify
+
+    mission = ntgdsl.load_mission(paper_mission_path)
+    sol = ntgdsl.solve(mission)
+    *steps, last = sol.result.history
+    assert last.stopped and not last.accepted and all(not it.stopped for it in steps)
+    assert last.violation <= mission.solver_scales.feasibility_tolerance
+    assert 0.0 <= last.predicted <= Sqp.negligible * mission.solver.tolerance * abs(last.merit)
+    with monkeypatch.context() as m:
+        m.setattr(Sqp, "negligible", 0.0)
+        every = ntgdsl.solve(mission)
+    assert not any(it.stopped for it in every.result.history) and every.iterations == sol.iterations
+    assert abs(sol.cost - every.cost) <= Sqp.negligible * mission.solver.tolerance * abs(every.cost)
+    again = ntgdsl.solve(mission, v0=sol.result.v)
+    assert [it.stopped for it in again.result.history] == [True]
+    assert again.converged and np.array_equal(again.result.v, sol.result.v)
+    assert verify(again).ok

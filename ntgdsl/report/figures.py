@@ -51,7 +51,7 @@ def plot_convergence(summary: Summary, mission: str, path: Path, feasibility_tol
         label = f"{c.backend} ({run.status}, {len(h)} it)"
         ax_m.plot(k, merit, label=label, **style)
         ax_v.plot(k, viol, label=label, **style)
-        rej = [i for i, it in enumerate(h) if not it.get("accepted", True)]
+        rej = [i for i, it in enumerate(h) if not it.get("accepted", True) and not it.get("stopped", False)]
         if rej:
             ax_m.plot([k[i] for i in rej], [merit[i] for i in rej], "x", color=colors[c.backend], ms=5, mew=1.2)
             ax_v.plot([k[i] for i in rej], [viol[i] for i in rej], "x", color=colors[c.backend], ms=5, mew=1.2)

@@ -67,7 +67,7 @@ class Run:
     rounds, messages
         Distributed mode: the coordinator's rounds and the messages exchanged with the modules (0 otherwise).
     history
-        Per SQP iteration: ``k, cost, violation, merit, penalty, trust_radius, accepted, qp_status,
+        Per SQP iteration: ``k, cost, violation, merit, penalty, trust_radius, accepted, stopped, qp_status,
         qp_iterations, qp_time, build_time, rows`` (see :class:`ntgdsl.sqp_result.Iteration`).
     """
 

@@ -121,7 +121,7 @@ def run_once(mission: Mission, backend: str, time_limit: float | None = None, *,
 
 def _iteration_dict(it: Any) -> dict[str, Any]:
     d = asdict(it)
-    keep = ("k", "cost", "violation", "merit", "penalty", "trust_radius", "accepted", "qp_status", "qp_iterations",
+    keep = ("k", "cost", "violation", "merit", "penalty", "trust_radius", "accepted", "stopped", "qp_status", "qp_iterations",
             "qp_time", "build_time", "rows")
     return {k: plain(d[k]) for k in keep if k in d}
 
