@@ -20,6 +20,7 @@ from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import BSpline
 
 from ntgdsl.bspline import spline_basis
 from ntgdsl.dynamics import MODELS
@@ -58,14 +59,16 @@ def plan_state(mission: Mission, pieces: list[PlanPiece], at: float) -> RobotSta
     basis = spline_basis(mission.spline.order, mission.spline.intervals, mission.spline.smoothness)
     starts = [p.start for p in pieces]
     p = pieces[max(bisect_right(starts, at) - 1, 0)]
-    tau = np.array([p.tau(min(at, p.until))])
-    # the basis rows the models' ``state`` samples a plan with (de Boor), so that a re-solve starts exactly where
-    # the plan's samples have the robot (the power-basis rows differ by rounding: 1e-12 m at 150 m)
-    b0, b1 = basis.collocation(tau), basis.collocation(tau, 1)
-    pos = (float((b0 @ p.cx)[0]), float((b0 @ p.cy)[0]))
+    tau = p.tau(min(at, p.until))
+    # de Boor, as the models' ``state`` samples a plan: a re-solve starts exactly where the plan's samples have the
+    # robot (the power-basis rows of collocation_dense differ by rounding: 1e-12 m at 150 m)
+    curve = BSpline(basis.knots, np.stack([p.cx, p.cy], axis=1), basis.order - 1, extrapolate=False)
+    x, y = curve(tau)
+    pos = (float(x), float(y))
     if at >= pieces[-1].until:
         return RobotState(pos)
-    vel = (float((b1 @ p.cx)[0]) / p.duration, float((b1 @ p.cy)[0]) / p.duration)
+    vx, vy = curve(tau, 1)
+    vel = (float(vx) / p.duration, float(vy) / p.duration)
     heading = math.atan2(vel[1], vel[0]) if math.hypot(*vel) > 1e-9 else None
     return RobotState(pos, vel, heading, p.until - at if p.hold else 0.0)
 

@@ -19,7 +19,7 @@ from ntgdsl.mission import Zone
 from ntgdsl.mission_change import without_robots
 from ntgdsl.remaining import remaining_mission
 from ntgdsl.replanned import plan_pieces, plan_references
-from ntgdsl.start_state import RobotState
+from ntgdsl.start_state import RobotState, plan_state
 from ntgdsl.verify import verify
 
 REPO = Path(__file__).resolve().parent.parent
@@ -479,3 +479,18 @@ def test_carried_choices_follow_statements_not_positions(tower):
     flipped[a], flipped[b] = sched[b], sched[a]
     first = {"before": "after", "after": "before"}[tower.choices[0].relation]
     assert carried_choices((), m, flipped, margin)[0].relation == first
+
+
+def test_a_re_solve_starts_exactly_where_the_plans_samples_are(popped):
+    """plan_state (where a re-solve starts a robot that follows its plan) is the plan's sampled position bit for
+    bit, at any time and at every piece boundary, and its velocity to rounding; so history and re-solve meet
+    exactly at ``at``."""
+    for ri, robot in enumerate(popped.mission.robots):
+        pieces = popped.pieces[ri]
+        times = np.concatenate([np.linspace(0.0, popped.horizon + 1.0, 97), [p.start for p in pieces],
+                                [p.until for p in pieces]])
+        sampled = popped.sample(times)[robot.name]
+        for i, t in enumerate(times):
+            state = plan_state(popped.mission, pieces, float(t))
+            assert state.position == (sampled["x"][i], sampled["y"][i]), (robot.name, t)
+            assert np.hypot(state.velocity[0] - sampled["vx"][i], state.velocity[1] - sampled["vy"][i]) < 1e-9
