@@ -18,7 +18,9 @@ coordinator owns what couples them, in rounds:
   relations hold as the network says.
 * **Separation** between robots of different modules: each keeps to its side of a plane between the two last
   broadcast plans (:mod:`ntgdsl.terms.neighbours`), so all modules may re-plan in the same round and the joint
-  plan still keeps the separation.
+  plan still keeps the separation. The split starts at the midpoint and moves, where a module missed its half,
+  towards its neighbour by the miss (a price raised where the shared separation binds): a robot held at its target
+  by an action, whom another passes, cannot give way, and the other then takes the whole of it.
 
 The run ends when a pinned round leaves every module converged, the cost moved less than
 :data:`ROUND_TOLERANCE` and :func:`ntgdsl.verify.verify` passes the joint plan; or after ``max_rounds`` with a
@@ -34,6 +36,7 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.lib.stride_tricks import sliding_window_view
 
 from ntgdsl.backends import make_backend
 from ntgdsl.choices import Choice, carried_choices, resolved_mission
@@ -64,10 +67,18 @@ PUSH = 0.25
 separation further (:func:`~ntgdsl.terms.neighbours.split_planes`): crowded robots part over a few rounds."""
 RHO = 10.0
 """Initial ADMM penalty weight, times the mission's ``[cost] time`` [cost/s^2] (a duration's own curvature is 2x that)."""
+YIELD_WINDOW = 0.24
+"""[s] (a multiple of :data:`GRID`) A module that misses its half of the separation from a neighbour at time t gets that much more room from
+the next round on, over t +- this (the neighbour keeps that much further off: :func:`_Coordinator.planes`)."""
 
 
 Runner = Callable[[Callable[[ModuleTask], ModuleOutcome], list[ModuleTask]], Iterable[ModuleOutcome]]
 """How a round's modules run: ``runner(solve_module, tasks)`` -> outcomes in order (default: one after another)."""
+
+
+def _fit(table: np.ndarray, K: int) -> np.ndarray:
+    """A grid table cut or padded with zeros to K samples (the grid follows the joint plan's horizon)."""
+    return table[:K] if len(table) >= K else np.r_[table, np.zeros(K - len(table))]
 
 
 def solve_distributed(mission: Mission, backend: str | None = None, *, runner: Runner | None = None,
@@ -192,6 +203,10 @@ class _Coordinator:
         self.references: list[np.ndarray | None] = [None] * len(self.modules)
         self.histories: list[list] = [[] for _ in self.modules]
         self._proj = self._projection()
+        self._favour: dict[tuple[int, int], np.ndarray] = {}
+        """Per pair of robots a < b of different modules, how far [m] their split moves towards b on the grid (a gets
+        the room; negative: b does), from the misses of the rounds so far."""
+        self._index = {r.name: i for i, r in enumerate(mission.robots)}
 
     # ------------------------------------------------------------------ coupled times
     def _projection(self) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray, np.ndarray]:
@@ -384,7 +399,12 @@ class _Coordinator:
 
     def planes(self, outcomes: list[ModuleOutcome]) -> dict[int, dict[int, list[Planes]]]:
         """Per module and local robot, its halves of the separation from robots of other modules (from the last
-        broadcast plans)."""
+        broadcast plans).
+
+        The split between two robots is their plans' midpoint, moved towards the one that has given way less: a
+        module whose plan missed its half by e at time t (it could not move there: an action at its target, a pinned
+        time) gets e more room over t +- :data:`YIELD_WINDOW` from then on, taken from the neighbour's half (a
+        price on the shared separation, raised where it binds)."""
         out: dict[int, dict[int, list[Planes]]] = {}
         d = self.mission.mission.separation
         robots = self.mission.robots
@@ -392,14 +412,31 @@ class _Coordinator:
         for gi, m in enumerate(self.modules):
             for li, name in enumerate(m.robots):
                 local[name] = (gi, li)
+        self._yield(outcomes, d)
+        K = len(self._pos[0]) if self._pos else 0
         for a, b in self._pairs:
+            favour = self._favour.get((a, b))
             pa, pb = split_planes(self._pos[a], self._pos[b], self._vel[a], self._vel[b], d, GRID,
                                   (robots[a].name, robots[b].name), (float(self.tr.speed[a]), float(self.tr.speed[b])),
-                                  PUSH * d)
+                                  PUSH * d, 0.0 if favour is None else _fit(favour, K))
             for r, half in ((a, pa), (b, pb)):
                 gi, li = local[robots[r].name]
                 out.setdefault(gi, {}).setdefault(li, []).append(half)
         return out
+
+    def _yield(self, outcomes: list[ModuleOutcome], d: float) -> None:
+        """Move the splits towards the neighbours of the robots whose plans missed their halves (see :meth:`planes`)."""
+        K = len(self._pos[0]) if self._pos else 0
+        w = int(round(YIELD_WINDOW / GRID))
+        for m, o in zip(self.modules, outcomes):
+            for li, neighbour, t, e in o.misses:
+                r, q = self._index[m.robots[li]], self._index[neighbour]
+                need = np.zeros(K)
+                np.maximum.at(need, np.clip(np.rint(t / GRID).astype(int), 0, K - 1), e)
+                need = sliding_window_view(np.pad(need, w), 2 * w + 1).max(axis=1)  # over t +- the window
+                key = (min(r, q), max(r, q))
+                f = _fit(self._favour.get(key, np.zeros(K)), K) + (need if r < q else -need)
+                self._favour[key] = np.clip(f, -d, d)
 
     # ------------------------------------------------------------------ the end
     def verify(self, outcomes: list[ModuleOutcome]):

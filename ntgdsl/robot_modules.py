@@ -14,7 +14,7 @@ It is a plain function of plain data, so that a round's modules can run in other
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -176,6 +176,9 @@ class ModuleOutcome:
     reference: np.ndarray
     history: list[Iteration]
     message: str
+    misses: list[tuple[int, str, np.ndarray, np.ndarray]] = field(default_factory=list)
+    """Where its plan misses its halves of the separation (:meth:`NeighbourTerm.misses`): robot index in the
+    module, neighbour, times [s] and amounts [m]."""
 
 
 def _coupling(task: ModuleTask, n: int, T0: int) -> UserTerms | None:
@@ -203,11 +206,13 @@ def solve_module(task: ModuleTask) -> ModuleOutcome:
     L = Layout(m.mission.spline.coefficients, tl.n_segments)
     user = _coupling(task, L.n, L.T_slice.start)
     tr = transcribe(m.mission, m.network, user, reference_durations=task.reference)
-    if task.planes:
-        tr.terms.append(NeighbourTerm(tr, task.planes, task.horizon))
+    neighbours = NeighbourTerm(tr, task.planes, task.horizon) if task.planes else None
+    if neighbours is not None:
+        tr.terms.append(neighbours)
     solver = m.mission.solver
     sqp = Sqp(tr, make_backend(task.backend, solver.qp_tolerance, solver.time_limit))
     res = sqp.solve(initial_guess(tr) if task.v0 is None else task.v0)
     penalty = user.cost.value(res.v) if user is not None and user.cost is not None else 0.0
+    misses = neighbours.misses(res.v, sqp.feasibility_tolerance) if neighbours is not None else []
     return ModuleOutcome(res.v, res.status, res.iterations, res.cost - penalty, res.violation,
-                         tr.reference_durations.copy(), res.history, res.message)
+                         tr.reference_durations.copy(), res.history, res.message, misses)

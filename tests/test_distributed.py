@@ -198,6 +198,61 @@ def test_plans_that_keep_the_separation_meet_their_halves(seed, d, push):
     assert np.allclose(along, asked)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10_000), st.floats(0.5, 8.0), st.floats(-4.0, 4.0))
+def test_a_favoured_robot_gets_the_room_its_neighbour_gives(seed, d, f):
+    """``favour``: per sample, a's plane moves that much towards b and b's as much away from a, along the same
+    normals, so the halves still add up to the separation asked (any two positions on their sides keep it)."""
+    rng = np.random.default_rng(seed)
+    K = 40
+    t = np.linspace(0.0, 1.0, K)
+    pa = np.cumsum(rng.normal(0, 1, (K, 2)), axis=0) + rng.normal(0, 5, 2)
+    pb = np.cumsum(rng.normal(0, 1, (K, 2)), axis=0)
+    va, vb = np.gradient(pa, t, axis=0), np.gradient(pb, t, axis=0)
+    favour = f * rng.random(K)
+    ha0, hb0 = split_planes(pa, pb, va, vb, d, t[1], ("a", "b"), (1.0, 1.0), 0.5)
+    ha, hb = split_planes(pa, pb, va, vb, d, t[1], ("a", "b"), (1.0, 1.0), 0.5, favour)
+    assert np.array_equal(ha.n, ha0.n) and np.array_equal(hb.n, hb0.n)
+    assert np.allclose(ha.o, ha0.o - favour) and np.allclose(hb.o, hb0.o + favour)
+    assert np.allclose(ha.o + hb.o, ha0.o + hb0.o)
+
+
+def test_a_module_that_misses_its_half_gets_room_from_its_neighbour():
+    """A module whose plan missed its half of the separation by e at time t: from the next round on, its half there
+    (and within YIELD_WINDOW of t) is e wider and its neighbour's e narrower; elsewhere both stay at the midpoint;
+    a second miss adds up."""
+    from dataclasses import replace
+
+    from ntgdsl.distributed import GRID, YIELD_WINDOW, _Coordinator
+    from ntgdsl.module_runners import serial
+
+    m = ntgdsl.load_mission(MISSIONS / "lian_murray_2003.toml")
+    c = _Coordinator(m, "piqp", serial)
+    outcomes = c.round0()
+    c.record(outcomes, 0, False)
+    a, b = c._pairs[0]
+    names = [r.name for r in m.robots]
+    ga = next(i for i, mod in enumerate(c.modules) if names[a] in mod.robots)
+    before = c.planes(outcomes)
+    t0, e = 4.0, 0.3
+    missed = list(outcomes)
+    missed[ga] = replace(outcomes[ga], misses=[(0, names[b], np.array([t0]), np.array([e]))])
+
+    def halves(planes):
+        mod_b = next(i for i, mod in enumerate(c.modules) if names[b] in mod.robots)
+        pa = next(p for p in planes[ga][0] if p.neighbour == names[b])
+        pb = next(p for p in planes[mod_b][0] if p.neighbour == names[a])
+        return pa.o, pb.o
+
+    (oa0, ob0), (oa1, ob1) = halves(before), halves(c.planes(missed))
+    k = np.arange(len(oa0)) * GRID
+    near = np.abs(k - t0) <= YIELD_WINDOW + 1e-9
+    assert np.allclose((oa0 - oa1)[near], e) and np.allclose((ob1 - ob0)[near], e)
+    assert np.allclose(oa1[~near], oa0[~near]) and np.allclose(ob1[~near], ob0[~near])
+    oa2, _ = halves(c.planes(missed))
+    assert np.allclose((oa0 - oa2)[near], 2 * e)
+
+
 def test_plans_that_meet_pass_on_the_left():
     """Two plans through the same point at the same instant: the normal turns through the relative velocity turned
     right, never flipping within a step."""

@@ -80,7 +80,8 @@ def normals(pa: np.ndarray, pb: np.ndarray, va: np.ndarray, vb: np.ndarray, d: f
 
 
 def split_planes(pa: np.ndarray, pb: np.ndarray, va: np.ndarray, vb: np.ndarray, d: float, dt: float,
-                 names: tuple[str, str], speeds: tuple[float, float], push: float = np.inf) -> tuple[Planes, Planes]:
+                 names: tuple[str, str], speeds: tuple[float, float], push: float = np.inf,
+                 favour: np.ndarray | float = 0.0) -> tuple[Planes, Planes]:
     """Both halves of the separation ``d`` [m] between robots a and b from their plans sampled every ``dt`` [s].
 
     Parameters
@@ -99,14 +100,18 @@ def split_planes(pa: np.ndarray, pb: np.ndarray, va: np.ndarray, vb: np.ndarray,
         How much further apart [m] the two must move where their plans keep less than the separation (each half
         of it; default all the way): plans that keep less than d miss their halves by at most that much, so
         several robots crowded together can still meet all their halves near their plans.
+    favour
+        How far [m] (per sample, or one value) the split moves from the midpoint towards b: a gets that much more
+        room and b must keep that much further off (a robot that cannot give way, in an action at its target
+        while the other passes by); negative: towards a. The two halves still add up to the separation.
 
     Returns
     -------
     (Planes, Planes)
-        a's half (against b), b's half (against a): the planes on either side of the midpoint of the plans.
+        a's half (against b), b's half (against a): the planes on either side of the split point.
     """
     n = normals(pa, pb, va, vb, d)
-    nm = np.einsum("ka,ka->k", n, 0.5 * (pa + pb))
+    nm = np.einsum("ka,ka->k", n, 0.5 * (pa + pb)) - favour
     half = 0.5 * np.minimum(d, np.einsum("ka,ka->k", n, pa - pb) + 2.0 * push)
     drift = 0.5 * (speeds[0] + speeds[1])
     return Planes(names[1], dt, n, nm + half, drift), Planes(names[0], dt, -n, -nm + half, drift)
@@ -255,6 +260,19 @@ class NeighbourTerm(Term):
             cols.append(T0 + gids[nz[1]])
             vals.append(D[nz])
         return Linearization(ids, val, np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+
+    def misses(self, v: np.ndarray, tol: float) -> list[tuple[int, str, np.ndarray, np.ndarray]]:
+        """Where v misses its planes by more than ``tol`` [m]: per (robot, neighbour) with a miss, the robot's index
+        in the module, the neighbour's name, and the rows' times [s] and amounts [m] (sampling margins included)."""
+        if not len(self.ids):
+            return []
+        _, t, _, _, val, _ = self._geom(v, self.ids)
+        out = []
+        for k, tab in enumerate(self._tables):
+            sel = (self.plane == k) & (val > tol)
+            if sel.any():
+                out.append((int(self.robot[sel][0]), tab.neighbour, t[sel], val[sel]))
+        return out
 
     def describe(self, v, row_id, value):
         g, t, _, _, _, _ = self._geom(v, np.array([row_id]))
