@@ -68,8 +68,9 @@ separation further (:func:`~ntgdsl.terms.neighbours.split_planes`): crowded robo
 RHO = 10.0
 """Initial ADMM penalty weight, times the mission's ``[cost] time`` [cost/s^2] (a duration's own curvature is 2x that)."""
 YIELD_WINDOW = 0.24
-"""[s] (a multiple of :data:`GRID`) A module that misses its half of the separation from a neighbour at time t gets that much more room from
-the next round on, over t +- this (the neighbour keeps that much further off: :func:`_Coordinator.planes`)."""
+"""[s] A module that misses its half of the separation from a neighbour at time t by e gets e more room from the
+next round on, over t +- this (a multiple of :data:`GRID`); the neighbour keeps that much further off
+(:meth:`_Coordinator.planes`)."""
 
 
 Runner = Callable[[Callable[[ModuleTask], ModuleOutcome], list[ModuleTask]], Iterable[ModuleOutcome]]
