@@ -170,18 +170,21 @@ def test_module_coupled_times_are_the_whole_missions():
     assert seen == len(coupled)
 
 
+def _random_plans(rng: np.random.Generator, K: int = 40):
+    """Two random-walk plans sampled at K times on [0, 1]: times, positions a and b, velocities a and b."""
+    t = np.linspace(0.0, 1.0, K)
+    pa = np.cumsum(rng.normal(0, 1, (K, 2)), axis=0) + rng.normal(0, 5, 2)
+    pb = np.cumsum(rng.normal(0, 1, (K, 2)), axis=0)
+    return t, pa, pb, np.gradient(pa, t, axis=0), np.gradient(pb, t, axis=0)
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 10_000), st.floats(0.5, 8.0), st.floats(0.05, 3.0))
 def test_plans_that_keep_the_separation_meet_their_halves(seed, d, push):
     """Halves from plans that keep the separation hold at those plans (every module starts feasible); from plans
     that do not, they miss by at most ``push``; and any two positions that meet both halves keep n . (a - b) >= the
     separation asked for (so |a - b| >= it)."""
-    rng = np.random.default_rng(seed)
-    K = 40
-    t = np.linspace(0.0, 1.0, K)
-    pa = np.cumsum(rng.normal(0, 1, (K, 2)), axis=0) + rng.normal(0, 5, 2)
-    pb = np.cumsum(rng.normal(0, 1, (K, 2)), axis=0)
-    va, vb = np.gradient(pa, t, axis=0), np.gradient(pb, t, axis=0)
+    t, pa, pb, va, vb = _random_plans(np.random.default_rng(seed))
     ha, hb = split_planes(pa, pb, va, vb, d, t[1], ("a", "b"), (1.0, 1.0), push)
     assert np.allclose(np.hypot(*ha.n.T), 1.0) and np.allclose(ha.n, -hb.n)
     miss_a = ha.o - np.einsum("ka,ka->k", ha.n, pa)
@@ -204,12 +207,8 @@ def test_a_favoured_robot_gets_the_room_its_neighbour_gives(seed, d, f):
     """``favour``: per sample, a's plane moves that much towards b and b's as much away from a, along the same
     normals, so the halves still add up to the separation asked (any two positions on their sides keep it)."""
     rng = np.random.default_rng(seed)
-    K = 40
-    t = np.linspace(0.0, 1.0, K)
-    pa = np.cumsum(rng.normal(0, 1, (K, 2)), axis=0) + rng.normal(0, 5, 2)
-    pb = np.cumsum(rng.normal(0, 1, (K, 2)), axis=0)
-    va, vb = np.gradient(pa, t, axis=0), np.gradient(pb, t, axis=0)
-    favour = f * rng.random(K)
+    t, pa, pb, va, vb = _random_plans(rng)
+    favour = f * rng.random(len(t))
     ha0, hb0 = split_planes(pa, pb, va, vb, d, t[1], ("a", "b"), (1.0, 1.0), 0.5)
     ha, hb = split_planes(pa, pb, va, vb, d, t[1], ("a", "b"), (1.0, 1.0), 0.5, favour)
     assert np.array_equal(ha.n, ha0.n) and np.array_equal(hb.n, hb0.n)
