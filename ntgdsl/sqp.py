@@ -258,8 +258,8 @@ class Sqp:
             model = J + g @ d + 0.5 * dHd + float(self.model.row_penalty @ rows.violation(lin)) + max(rest, 0.0)
             predicted = phi - model
             step = float(np.max(np.abs(d) / self.model.scale)) if n else 0.0
-            if (predicted <= self.negligible * s.tolerance * max(1.0, abs(phi)) and feasible
-                    and self.tr.linear_violation(v) <= self.feasibility_tolerance):
+            if (predicted <= self.negligible * s.tolerance * max(1.0, abs(phi))
+                    and max(self.max_violation(vals), self.tr.linear_violation(v)) <= self.feasibility_tolerance):
                 # the QP finds nothing worth a step at a feasible iterate: v is the solution (the trial's merit
                 # would only say so again; a warm re-solve with nothing changed saves one of its two evaluations)
                 record(Iteration(k, J, self.max_violation(vals), phi, mu, radius, step, predicted, 0.0, 0.0, False,
