@@ -318,6 +318,7 @@ class _Coordinator:
                                     planes.get(i, {}), horizon, self.backend))
         out = list(self.run(solve_module, tasks))
         self._keep(out)
+        self._yield(out)
         y = self._times(out)
         if free:
             self.z = self.project(y)
@@ -413,7 +414,6 @@ class _Coordinator:
         for gi, m in enumerate(self.modules):
             for li, name in enumerate(m.robots):
                 local[name] = (gi, li)
-        self._yield(outcomes, d)
         K = len(self._pos[0]) if self._pos else 0
         for a, b in self._pairs:
             favour = self._favour.get((a, b))
@@ -425,8 +425,10 @@ class _Coordinator:
                 out.setdefault(gi, {}).setdefault(li, []).append(half)
         return out
 
-    def _yield(self, outcomes: list[ModuleOutcome], d: float) -> None:
-        """Move the splits towards the neighbours of the robots whose plans missed their halves (see :meth:`planes`)."""
+    def _yield(self, outcomes: list[ModuleOutcome]) -> None:
+        """After a round: move the splits towards the neighbours of the robots whose plans missed their halves (see
+        :meth:`planes`)."""
+        d = self.mission.mission.separation
         K = len(self._pos[0]) if self._pos else 0
         w = int(round(YIELD_WINDOW / GRID))
         for m, o in zip(self.modules, outcomes):

@@ -243,11 +243,13 @@ def test_a_module_that_misses_its_half_gets_room_from_its_neighbour():
         pb = next(p for p in planes[mod_b][0] if p.neighbour == names[a])
         return pa.o, pb.o
 
+    c._yield(missed)  # what a round does with its outcomes
     (oa0, ob0), (oa1, ob1) = halves(before), halves(c.planes(missed))
     k = np.arange(len(oa0)) * GRID
     near = np.abs(k - t0) <= YIELD_WINDOW + 1e-9
     assert np.allclose((oa0 - oa1)[near], e) and np.allclose((ob1 - ob0)[near], e)
     assert np.allclose(oa1[~near], oa0[~near]) and np.allclose(ob1[~near], ob0[~near])
+    c._yield(missed)
     oa2, _ = halves(c.planes(missed))
     assert np.allclose((oa0 - oa2)[near], 2 * e)
 
