@@ -31,6 +31,7 @@ import logging
 from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -170,9 +171,10 @@ class Transcription:
     """Transit polylines of the initial guess [m], per segment id (:mod:`ntgdsl.initial_guess`; kept once made:
     the guess's durations and its coefficients both follow them)."""
 
-    @property
+    @cached_property
     def length_scale(self) -> float:
-        """The mission's length [m] (:attr:`ntgdsl.mission.Mission.length_scale`)."""
+        """The mission's length [m] (:attr:`ntgdsl.mission.Mission.length_scale`; a median over its legs, read by
+        every term's screen: computed once)."""
         return self.mission.length_scale
 
     @property

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 import missions as small
 import ntgdsl
-from ntgdsl.distributed import solve_distributed
+from ntgdsl.distributed import PIN_TOLERANCE, STALL_ROUNDS, PinWatch, solve_distributed
 from ntgdsl.errors import MissionError
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.robot_modules import ModuleTask, build_modules, robot_groups, solve_module
@@ -142,6 +142,33 @@ def test_an_impossible_coupling_ends_with_a_status_that_names_it():
     assert "no agreement after 8 rounds" in d.result.message
     assert "r1.look equals r2.look" in d.result.message
     assert not verify(d).ok
+
+
+def test_the_coordinator_pins_agreed_times_or_a_stalled_negotiation():
+    """Pins: times that agree and stand still at once; a negotiation whose proposal keeps moving without a new low of
+    either residual after STALL_ROUNDS rounds, but only while the separation holds; never one that still progresses
+    (ADMM's residuals fall linearly, not monotonically), nor one whose proposal stands still (nothing is chased)."""
+    def first_pin(residuals, separated=True):
+        w = PinWatch()
+        for k, (r, s) in enumerate(residuals, 1):
+            if w.pin(k, r, s, separated):
+                assert w.stalled == (r > PIN_TOLERANCE or s > PIN_TOLERANCE)
+                return k, r, s, w.progress
+        return None
+
+    assert first_pin([(0.5 * PIN_TOLERANCE, 0.5 * PIN_TOLERANCE)], separated=False)[0] == 1
+    # linear convergence with ups and downs (each residual within x0.5..x2 of its trend): pinned once agreed
+    rng = np.random.default_rng(0)
+    noisy = [(0.5 * 0.8**k * rng.uniform(0.5, 2.0), 0.5 * 0.85**k * rng.uniform(0.5, 2.0)) for k in range(1, 80)]
+    k, r, s, _ = first_pin(noisy)
+    assert r <= PIN_TOLERANCE and s <= PIN_TOLERANCE and k > STALL_ROUNDS
+    # a moving target: the proposal drifts 0.19 s a round, the disagreement wanders between 0.03 and 0.2 s
+    chase = [(0.03 + 0.17 * abs(np.sin(k)), 0.19) for k in range(1, 40)]
+    k, r, s, progress = first_pin(chase)
+    assert k == progress + STALL_ROUNDS and r > PIN_TOLERANCE
+    assert first_pin(chase, separated=False) is None
+    # a proposal that stands still never stalls, whatever the disagreement (a module's own times wander)
+    assert first_pin([(0.1, 0.5 * PIN_TOLERANCE)] * 40) is None
 
 
 def test_formation_members_share_a_module():
