@@ -13,11 +13,11 @@ coordinator owns what couples them, in rounds:
   u_g|^2`; then :math:`z = \Pi_Z(y + u)`, the projection onto the times the whole temporal network allows (the
   minimal network restricted to the coupled points: for a simple temporal network exactly the set of their
   times that extend to a schedule of every time point), and :math:`u \mathrel{+}= y - z`; :math:`\rho` follows
-  the residuals (Boyd et al. 2011, Section 3.4.1). Once the times agree to :data:`PIN_TOLERANCE`, the
+  the residuals (Boyd et al. 2011, Section 3.4.1). Once the times agree to :data:`~ntgdsl.pinning.PIN_TOLERANCE`, the
   coordinator pins them: every module re-plans with its coupled times equal to z, so they agree exactly and the
   relations hold as the network says. In a crowded team the separation's negotiation moves the modules' preferred
   times every round and consensus chases a moving target; when neither residual has reached a new low for
-  :data:`STALL_ROUNDS` rounds (:class:`PinWatch`), the coordinator pins z anyway, which is consistent by construction.
+  :data:`~ntgdsl.pinning.STALL_ROUNDS` rounds (:class:`~ntgdsl.pinning.PinWatch`), the coordinator pins z anyway, which is consistent by construction.
 * **Separation** between robots of different modules: each keeps to its side of a plane between the two last
   broadcast plans (:mod:`ntgdsl.terms.neighbours`), so all modules may re-plan in the same round and the joint
   plan still keeps the separation. The split starts at the midpoint and moves, where a module missed its half,
@@ -46,6 +46,7 @@ from ntgdsl.distributed_result import DistributedSolution, Round
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.mission import Mission
 from ntgdsl.module_runners import serial
+from ntgdsl.pinning import PIN_TOLERANCE, STALL_ROUNDS, PinWatch
 from ntgdsl.qp import QP, QPStatus
 from ntgdsl.robot_modules import Module, ModuleOutcome, ModuleTask, build_modules, robot_groups, solve_module
 from ntgdsl.solution import Solution, action_schedule
@@ -56,8 +57,6 @@ from ntgdsl.transcription import Transcription, transcribe
 
 log = logging.getLogger(__name__)
 
-PIN_TOLERANCE = 0.01
-"""[s] Coupled times that agree to this are pinned (every module re-plans with them as equalities)."""
 AGREEMENT = 1e-7
 """[s] How closely a module must meet pinned times (the checker allows 1e-6 s on a relation)."""
 ROUND_TOLERANCE = 1e-3
@@ -69,10 +68,6 @@ PUSH = 0.25
 separation further (:func:`~ntgdsl.terms.neighbours.split_planes`): crowded robots part over a few rounds."""
 RHO = 10.0
 """Initial ADMM penalty weight, times the mission's ``[cost] time`` [cost/s^2] (a duration's own curvature is 2x that)."""
-STALL_ROUNDS = 10
-"""Rounds in which the proposal moved and neither ADMM residual (the disagreement, the drift of the proposal) reached
-a new low by a tenth, after which the coordinator pins its proposal anyway, once the separation holds
-(:class:`PinWatch`; 32 crossing robots: disagreement 0.03-0.2 s and drift 0.19 s a round for 80 rounds)."""
 YIELD_WINDOW = 0.24
 """[s] A module that misses its half of the separation from a neighbour at time t by e gets e more room from the
 next round on, over t +- this (a multiple of :data:`GRID`); the neighbour keeps that much further off
@@ -163,37 +158,6 @@ def solve_distributed(mission: Mission, backend: str | None = None, *, runner: R
              len(rounds) - 1, wall)
     return DistributedSolution(planned, state.tr, result, wall, choices, None, rounds,
                                tuple(m.name for m in state.modules))
-
-
-class PinWatch:
-    """When the coordinator pins its proposal of the coupled times: once they agree and stand still (both ADMM
-    residuals within :data:`PIN_TOLERANCE`), or once the negotiation has stalled: :data:`STALL_ROUNDS` rounds in which
-    the proposal kept moving and neither residual reached a new low by a tenth, with the separation held.
-
-    Parameters
-    ----------
-    start
-        The round the negotiation (re)starts at.
-    """
-
-    def __init__(self, start: int = 0) -> None:
-        self.lows = [math.inf, math.inf]
-        """The lowest disagreement and drift [s] so far."""
-        self.progress = start
-        """The last round with a new low, or with the proposal standing still."""
-        self.stalled = False
-        """Whether the last :meth:`pin` pinned a stalled negotiation (the times did not agree)."""
-
-    def pin(self, k: int, disagreement: float, drift: float, separated: bool) -> bool:
-        """Whether to pin after round k, given its disagreement and drift [s] and whether the separation held."""
-        for i, res in enumerate((disagreement, drift)):
-            if res < 0.9 * self.lows[i]:
-                self.lows[i], self.progress = res, k
-        if drift <= PIN_TOLERANCE:
-            self.progress = k  # the proposal stands still: consensus is not chasing anything
-        agreed = disagreement <= PIN_TOLERANCE and drift <= PIN_TOLERANCE
-        self.stalled = not agreed and separated and k - self.progress >= STALL_ROUNDS
-        return agreed or self.stalled
 
 
 def _guess_result(tr: Transcription, v: np.ndarray, backend: str) -> SqpResult:

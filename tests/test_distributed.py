@@ -15,9 +15,10 @@ from hypothesis import strategies as st
 
 import missions as small
 import ntgdsl
-from ntgdsl.distributed import PIN_TOLERANCE, STALL_ROUNDS, PinWatch, solve_distributed
+from ntgdsl.distributed import solve_distributed
 from ntgdsl.errors import MissionError
 from ntgdsl.initial_guess import initial_guess
+from ntgdsl.pinning import PIN_TOLERANCE, STALL_ROUNDS, PinWatch
 from ntgdsl.robot_modules import ModuleTask, build_modules, robot_groups, solve_module
 from ntgdsl.temporal import check_temporal
 from ntgdsl.terms.neighbours import NeighbourTerm, normals, split_planes
