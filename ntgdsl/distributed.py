@@ -13,11 +13,12 @@ coordinator owns what couples them, in rounds:
   u_g|^2`; then :math:`z = \Pi_Z(y + u)`, the projection onto the times the whole temporal network allows (the
   minimal network restricted to the coupled points: for a simple temporal network exactly the set of their
   times that extend to a schedule of every time point), and :math:`u \mathrel{+}= y - z`; :math:`\rho` follows
-  the residuals (Boyd et al. 2011, Section 3.4.1). Once the times agree to :data:`~ntgdsl.pinning.PIN_TOLERANCE`, the
-  coordinator pins them: every module re-plans with its coupled times equal to z, so they agree exactly and the
-  relations hold as the network says. In a crowded team the separation's negotiation moves the modules' preferred
-  times every round and consensus chases a moving target; when neither residual has reached a new low for
-  :data:`~ntgdsl.pinning.STALL_ROUNDS` rounds (:class:`~ntgdsl.pinning.PinWatch`), the coordinator pins z anyway, which is consistent by construction.
+  the residuals (Boyd et al. 2011, Section 3.4.1). Once the times agree to
+  :data:`~ntgdsl.pinning.PIN_TOLERANCE`, the coordinator pins them: every module re-plans with its coupled times
+  equal to z, so they agree exactly and the relations hold as the network says. In a crowded team the separation's
+  negotiation moves the modules' preferred times every round and consensus chases a moving target; when neither
+  residual has reached a new low for :data:`~ntgdsl.pinning.STALL_ROUNDS` rounds (:class:`~ntgdsl.pinning.PinWatch`),
+  the coordinator pins z anyway, which is consistent by construction.
 * **Separation** between robots of different modules: each keeps to its side of a plane between the two last
   broadcast plans (:mod:`ntgdsl.terms.neighbours`), so all modules may re-plan in the same round and the joint
   plan still keeps the separation. The split starts at the midpoint and moves, where a module missed its half,
@@ -46,7 +47,7 @@ from ntgdsl.distributed_result import DistributedSolution, Round
 from ntgdsl.initial_guess import initial_guess
 from ntgdsl.mission import Mission
 from ntgdsl.module_runners import serial
-from ntgdsl.pinning import PIN_TOLERANCE, STALL_ROUNDS, PinWatch
+from ntgdsl.pinning import STALL_ROUNDS, PinWatch
 from ntgdsl.qp import QP, QPStatus
 from ntgdsl.robot_modules import Module, ModuleOutcome, ModuleTask, build_modules, robot_groups, solve_module
 from ntgdsl.solution import Solution, action_schedule
