@@ -143,7 +143,8 @@ def solve_distributed(mission: Mission, backend: str | None = None, *, runner: R
             mended = state.cut(outcomes)
             pinned = mended is not None
             outcomes = mended or outcomes
-            watch = PinWatch(k)
+            if not pinned:
+                watch = PinWatch(k)  # negotiating again
         elif not pinned:
             pinned = watch.pin(k, r.disagreement, state.drift, r.separation <= state.tr_tol)
             if watch.stalled:
