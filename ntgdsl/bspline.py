@@ -135,12 +135,12 @@ class SplineBasis:
         u = tau - breaks[j] (:attr:`_pieces`): a row costs one small matrix product (no de Boor
         recursion), the fast path for sampling many points.
         """
-        tau = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0, 1.0)
+        tau = np.minimum(np.maximum(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0), 1.0)
         l, k, p = self.intervals, self.order, self.n_coefficients
         if d >= k:
             return np.zeros((len(tau), p))
         j = self._interval(tau)
-        U = (tau - self.breaks[j])[:, None] ** np.arange(k - d)[None, :]
+        U = np.power((tau - self.breaks[j])[:, None], self._powers[: k - d])
         # all intervals at once, then each row picks its own: cheaper than masking for small l
         full = (U @ self._pieces_flat[d]).reshape(len(tau), l, p)
         return full[np.arange(len(tau)), j]
@@ -157,7 +157,7 @@ class SplineBasis:
         [0, 1]), which costs O(k) per point and axis instead of the O(k p) of a basis row.
         Returns two (K, ...) arrays.
         """
-        tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+        tau = np.minimum(np.maximum(np.asarray(tau, dtype=float), 0.0), 1.0)
         l, k = self.intervals, self.order
         j = self._interval(tau)
         u = tau - self.breaks[j]
@@ -176,7 +176,12 @@ class SplineBasis:
     def _interval(self, tau: np.ndarray) -> np.ndarray:
         """Knot interval of each tau in [0, 1]: j with breaks[j] <= tau < breaks[j + 1] (tau = 1 in the last),
         as scipy's de Boor evaluation locates it."""
-        return np.clip(np.searchsorted(self.breaks, tau, side="right") - 1, 0, self.intervals - 1)
+        return np.minimum(np.maximum(np.searchsorted(self.breaks, tau, side="right") - 1, 0), self.intervals - 1)
+
+    @cached_property
+    def _powers(self) -> np.ndarray:
+        """0, 1, ..., k - 1 (float: a power of a float array by float exponents needs no casting)."""
+        return np.arange(self.order, dtype=float)
 
     @cached_property
     def _pieces_flat(self) -> list[np.ndarray]:
@@ -217,15 +222,27 @@ class SplineBasis:
         tau0, tau1
             The part of [0, 1] to keep, tau0 < tau1.
         """
-        if not 0.0 <= tau0 < tau1 <= 1.0:
-            raise ValueError(f"need 0 <= tau0 < tau1 <= 1, got tau0 = {tau0}, tau1 = {tau1}")
-        if tau0 == 0.0 and tau1 == 1.0:
-            return np.eye(self.n_coefficients)
+        return self.restrictions(np.array([tau0]), np.array([tau1]))[0]
+
+    def restrictions(self, tau0: np.ndarray, tau1: np.ndarray | float = 1.0) -> np.ndarray:
+        """(n, p, p): :meth:`restriction` of every ``(tau0[i], tau1[i])`` at once (one basis evaluation for all:
+        a re-solve cuts one segment of every robot)."""
+        tau0 = np.asarray(tau0, dtype=float)
+        tau1 = np.broadcast_to(np.asarray(tau1, dtype=float), tau0.shape)
+        bad = ~((0.0 <= tau0) & (tau0 < tau1) & (tau1 <= 1.0))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"need 0 <= tau0 < tau1 <= 1, got tau0 = {tau0[i]}, tau1 = {tau1[i]}")
+        n, p = len(tau0), self.n_coefficients
         s, M_fit, M_ends, D = self._restriction_system
         h = tau1 - tau0
-        B_old = self.collocation_dense(tau0 + h * s)
-        E_old = np.vstack([h**d * self.collocation_dense(np.array([tau0, tau1]), d) for d in range(D + 1)])
-        return M_fit @ B_old + M_ends @ E_old
+        B_old = self.collocation_dense((tau0[:, None] + h[:, None] * s).ravel()).reshape(n, len(s), p)
+        ends = np.stack([tau0, tau1], axis=1).ravel()
+        E_old = np.stack([h[:, None, None] ** d * self.collocation_dense(ends, d).reshape(n, 2, p) for d in range(D + 1)],
+                         axis=1).reshape(n, 2 * (D + 1), p)
+        R = M_fit @ B_old + M_ends @ E_old
+        R[(tau0 == 0.0) & (tau1 == 1.0)] = np.eye(p)
+        return R
 
     @cached_property
     def _restriction_system(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:

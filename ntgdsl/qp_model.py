@@ -36,7 +36,7 @@ def variable_bounds(A: sp.spmatrix, lower: np.ndarray, upper: np.ndarray) -> tup
     Returns (mask of those rows, lower and upper bound of every variable, +-inf where none).
     Interior-point backends treat bounds far more cheaply than rows; equalities stay rows.
     """
-    A = sp.csr_matrix(A)
+    A = A if isinstance(A, sp.csr_matrix) else sp.csr_matrix(A)
     nnz = np.diff(A.indptr)
     single = (nnz == 1) & (lower < upper)
     r = np.flatnonzero(single)
@@ -55,15 +55,30 @@ def variable_bounds(A: sp.spmatrix, lower: np.ndarray, upper: np.ndarray) -> tup
 class Rows:
     """Screened nonlinear rows at one iterate, linearized: the QP's model of them.
 
-    A row id may have several QP rows (:attr:`ntgdsl.terms.base.Linearization.group`); ``c`` and ``J``
-    are per QP row, ``owner`` maps each QP row to its id's position in the concatenated ``parts``.
+    A row id may have several QP rows (:attr:`ntgdsl.terms.base.Linearization.group`); ``c`` and the
+    Jacobian are per QP row, ``owner`` maps each QP row to its id's position in the concatenated ``parts``.
+    The Jacobian is kept as its entries (``jac_row``, ``jac_col``, ``jac_val``: a position may repeat, the
+    entries add up), which is what the QP's matrix is assembled from; :attr:`J` builds the matrix.
     """
 
-    J: sp.csr_matrix
+    jac_row: np.ndarray
+    jac_col: np.ndarray
+    jac_val: np.ndarray
+    n: int
+    """Number of NLP variables (the Jacobian's columns)."""
     c: np.ndarray
     owner: np.ndarray
     parts: list[tuple[Term, np.ndarray]]  # (term, ids) in row order
     qp_rows: list[int] = field(default_factory=list)  # QP rows of each part
+
+    @property
+    def J(self) -> sp.csr_matrix:
+        """The Jacobian of the QP rows, (QP rows, n)."""
+        return sp.csr_matrix((self.jac_val, (self.jac_row, self.jac_col)), shape=(len(self.c), self.n))
+
+    def jac_dot(self, d: np.ndarray) -> np.ndarray:
+        """J @ d, from the entries."""
+        return np.bincount(self.jac_row, weights=self.jac_val * d[self.jac_col], minlength=len(self.c))
 
     @property
     def n_ids(self) -> int:
@@ -93,14 +108,18 @@ class QPModel:
     def __init__(self, tr: Transcription) -> None:
         self.tr = tr
         L = tr.layout
-        v_ref = float(np.mean(tr.speed)) if len(tr.speed) else 1.0
+        v_ref = float(tr.speed.sum() / len(tr.speed)) if len(tr.speed) else 1.0
         self.scale = np.ones(L.n)
         """sigma_j of the trust box: 1 [m] for coefficients, 2 / v_ref [s] for durations."""
         self.scale[L.T_slice] = 1.0 / max(v_ref, 1e-6) * 2.0
         f = tr.length_scale / 100.0
         self._prox = self.eps_prox / (f * self.scale) ** 2  # per variable: eps in units of the trust box
         self.sticky: dict[int, set[int]] = {i: set() for i in range(len(tr.terms))}
-        self._absA = abs(tr.A).tocsr()
+        A = tr.A if isinstance(tr.A, sp.csr_matrix) else sp.csr_matrix(tr.A)
+        self._A = A if A.has_canonical_format else A.copy()
+        self._A.sum_duplicates()  # canonical (as transcribe builds it): the QP takes its entries as they stand
+        self._A_row = np.repeat(np.arange(A.shape[0]), np.diff(self._A.indptr))  # row of each entry
+        self._abs_data = np.abs(self._A.data)
         self._eq = tr.lower == tr.upper
         self.kept_linear = np.arange(len(tr.lower))
         """The linear rows (of ``tr.A``) in the last QP built."""
@@ -153,9 +172,9 @@ class QPModel:
             n_ids += len(sel)
         n = self.tr.layout.n
         if not parts:
-            return Rows(sp.csr_matrix((0, n)), np.zeros(0), np.zeros(0, int), [])
-        J = sp.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(off, n))
-        return Rows(J, np.concatenate(cs), np.concatenate(owners), parts, counts)
+            return Rows(np.zeros(0, int), np.zeros(0, int), np.zeros(0), n, np.zeros(0), np.zeros(0, int), [])
+        return Rows(np.concatenate(rows), np.concatenate(cols), np.concatenate(data), n, np.concatenate(cs),
+                    np.concatenate(owners), parts, counts)
 
     def assemble(self, v: np.ndarray, mu: float, radius: float, rows: Rows) -> tuple[QP, float, np.ndarray]:
         """The QP at v (penalty mu, trust radius [m]) with the nonlinear rows ``rows``; also the cost and
@@ -168,7 +187,7 @@ class QPModel:
         slack_of = np.full(rows.n_ids, -1)
         slack_of[slacked] = np.arange(len(slacked))
         slack_rows = np.flatnonzero(slack_of[rows.owner] >= 0)
-        n, ns, mr = tr.layout.n, len(slacked), rows.J.shape[0]
+        n, ns, mr = tr.layout.n, len(slacked), len(rows.c)
         J0, g, H = tr.cost_derivatives(v)
         # the Hessian's upper-triangle pattern holds the diagonal: add the proximal term in place,
         # and give the slack columns empty columns
@@ -188,16 +207,17 @@ class QPModel:
         out = lbx > ubx
         lbx[out] = ubx[out] = np.where(lo[out] > 0, lo[out], hi[out])
         # a linear inequality row that no step inside those bounds can reach is redundant: leave it out
-        reach = self._absA @ np.maximum(-lbx, ubx)
+        reach = np.bincount(self._A_row, weights=self._abs_data * np.maximum(-lbx, ubx)[self._A.indices],
+                            minlength=len(tr.lower))  # |A| @ the largest step of each variable
         keep = ~self.bound_rows & (self._eq | (Av - tr.lower <= reach * (1 + 1e-9) + 1e-9)
                                     | (tr.upper - Av <= reach * (1 + 1e-9) + 1e-9))
         self.kept_linear = np.flatnonzero(keep)
-        Al = tr.A[self.kept_linear].tocoo()
-        Jn = rows.J.tocoo()
-        ml = Al.shape[0]
-        A = sp.csc_matrix((np.concatenate([Al.data, Jn.data, -np.ones(len(slack_rows))]),
-                           (np.concatenate([Al.row, Jn.row + ml, slack_rows + ml]),
-                            np.concatenate([Al.col, Jn.col, n + slack_of[rows.owner[slack_rows]]]))),
+        ml = len(self.kept_linear)
+        on = keep[self._A_row]  # the kept rows' entries of tr.A, renumbered
+        lin_rows = (np.cumsum(keep) - 1)[self._A_row[on]]
+        A = sp.csc_matrix((np.concatenate([self._A.data[on], rows.jac_val, -np.ones(len(slack_rows))]),
+                           (np.concatenate([lin_rows, rows.jac_row + ml, slack_rows + ml]),
+                            np.concatenate([self._A.indices[on], rows.jac_col, n + slack_of[rows.owner[slack_rows]]]))),
                           shape=(ml + mr, n + ns))
         A.sort_indices()
         l = np.concatenate([(tr.lower - Av)[keep], np.full(mr, -np.inf)])

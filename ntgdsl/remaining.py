@@ -125,16 +125,24 @@ def _cut_piece(pieces: list[PlanPiece], at: float) -> list[PlanPiece]:
     return out
 
 
-def _remainder(basis, pieces: list[PlanPiece], seg: SegmentPlan, at: float) -> tuple[np.ndarray, float] | None:
-    """Coefficients (2, p) and duration [s] of the old plan's ``seg`` from ``at`` on, held parts left out;
-    None when only a hold is left of it."""
-    live = [p for p in pieces if p.segment == seg.name and not p.hold and p.until > at + TIME_EPS]
-    if not live:
-        return None
-    p = live[-1] if len(live) == 1 or live[-1].start >= at else live[0]
-    tau0 = max((at - p.start) / p.duration, 0.0)
-    R = basis.restriction(tau0) if tau0 > 1e-12 else np.eye(basis.n_coefficients)
-    return np.stack([R @ p.cx, R @ p.cy]), p.duration * (1.0 - tau0)
+def _remainders(basis, cuts: dict[str, tuple[list[PlanPiece], SegmentPlan]],
+                at: float) -> dict[str, tuple[np.ndarray, float] | None]:
+    """Per robot, coefficients (2, p) and duration [s] of the old plan's segment under way (``cuts``: the robot's
+    pieces and that segment) from ``at`` on, held parts left out; None when only a hold is left of it."""
+    out: dict[str, tuple[np.ndarray, float] | None] = {}
+    parts = {}
+    for robot, (pieces, seg) in cuts.items():
+        live = [p for p in pieces if p.segment == seg.name and not p.hold and p.until > at + TIME_EPS]
+        if not live:
+            out[robot] = None
+            continue
+        p = live[-1] if len(live) == 1 or live[-1].start >= at else live[0]
+        parts[robot] = (p, max((at - p.start) / p.duration, 0.0))
+    tau0 = np.array([t for _, t in parts.values()])
+    R = basis.restrictions(np.where(tau0 > 1e-12, tau0, 0.0)) if len(tau0) else []
+    for (robot, (p, t)), R_ in zip(parts.items(), R):
+        out[robot] = np.stack([R_ @ p.cx, R_ @ p.cy]), p.duration * (1.0 - t)
+    return out
 
 
 def _set_min(edges: list[Edge], lo: np.ndarray, tl: Timeline, g: int, value: float, label: str) -> None:
@@ -278,6 +286,7 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
     refs = references or {}
     origins: list[Origin] = []
     edges, lo, hi = network_edges(rem, tl)
+    lefts = _remainders(basis, {r.name: (pieces[r.name], firsts[r.name][0]) for r in robots}, at)
     for ri, robot in enumerate(robots):
         seg, state, hold, spent = firsts[robot.name]
         by_name = {s.name: s for s in segments[robot.name].segments}
@@ -300,7 +309,7 @@ def remaining_mission(mission: Mission, segments: dict[str, RobotPlan], pieces: 
                 continue
             origins.append(Origin(robot.name, seg, cut=True))
             elapsed[g] = spent
-            left = _remainder(basis, pcs, seg, at)
+            left = lefts[robot.name]
             if left is None:  # only a wait was left of it: a short piece at rest
                 C, T = np.repeat(np.asarray(state.position, dtype=float)[:, None], p, axis=1), MIN_PART
             else:

@@ -116,8 +116,9 @@ class Solution:
         """Every robot's segments with their start and end times [s]."""
         tl = self.transcription.timeline
         out = []
+        bounds = tl.boundaries(self.durations)
         for ri, robot in enumerate(self.mission.robots):
-            b = tl.boundaries(self.durations)[ri]
+            b = bounds[ri]
             segs = tuple(
                 SegmentPlan(s.name, s.kind, s.activity, s.target, float(b[s.index]), float(b[s.index + 1]))
                 for s in (tl.segments[g] for g in tl.robot_segments[ri])
@@ -130,7 +131,7 @@ class Solution:
         tr = self.transcription
         C = tr.layout.coefficients(self.v)
         T = self.durations
-        b = tr.timeline.boundaries(T)[robot_index]
+        b = tr.timeline.robot_boundaries(T, robot_index)
         return [(tr.timeline.segments[g].name, float(b[i]), float(T[g]), C[g, 0].copy(), C[g, 1].copy())
                 for i, g in enumerate(tr.timeline.robot_segments[robot_index])]
 

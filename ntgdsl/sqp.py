@@ -249,7 +249,7 @@ class Sqp:
             # model merit at the step
             Pd = qp.P[:n, :n]
             dHd = 2.0 * d @ (Pd @ d) - float(Pd.diagonal() @ d**2)  # d' P d from the upper triangle
-            lin = rows.c + rows.J @ d if len(rows.c) else np.zeros(0)
+            lin = rows.c + rows.jac_dot(d) if len(rows.c) else np.zeros(0)
             # rows the QP leaves out (thinned or screened, violated or not) keep their violation in the model:
             # at d = 0 the model is the merit (else a thinned-out violated stretch promises a decrease no
             # step gives: the 64-robot swap then shrank its radius to nothing at a predicted 1 100)
@@ -379,7 +379,7 @@ class Sqp:
         c_new = np.concatenate(c_new)
         m_lin = len(self.model.kept_linear)
         u = qp.u.copy()
-        u[m_lin:] = -(c_new[rows.owner] - rows.J @ d)
+        u[m_lin:] = -(c_new[rows.owner] - rows.jac_dot(d))
         qp2 = QP(qp.P, qp.q, qp.A, qp.l, u, qp.lb, qp.ub)
         try:
             res, x_scaled = self._solve_qp(self.backend, qp2, x0)

@@ -62,7 +62,7 @@ def plan_state(mission: Mission, pieces: list[PlanPiece], at: float) -> RobotSta
     tau = p.tau(min(at, p.until))
     # de Boor, as the models' ``state`` samples a plan: a re-solve starts exactly where the plan's samples have the
     # robot (the power-basis rows of collocation_dense differ by rounding: 1e-12 m at 150 m)
-    curve = BSpline(basis.knots, np.stack([p.cx, p.cy], axis=1), basis.order - 1, extrapolate=False)
+    curve = BSpline.construct_fast(basis.knots, np.stack([p.cx, p.cy], axis=1), basis.order - 1, extrapolate=False)
     x, y = curve(tau)
     pos = (float(x), float(y))
     if at >= pieces[-1].until:

@@ -90,7 +90,11 @@ class Timeline:
 
     def boundaries(self, durations: np.ndarray) -> list[np.ndarray]:
         """Per robot, the segment boundary times [0, t1, ..., t_end] [s]."""
-        return [np.concatenate([[0.0], np.cumsum(durations[list(g)])]) for g in self.robot_segments]
+        return [self.robot_boundaries(durations, r) for r in range(len(self.robot_segments))]
+
+    def robot_boundaries(self, durations: np.ndarray, r: int) -> np.ndarray:
+        """Robot r's segment boundary times [0, t1, ..., t_end] [s]."""
+        return np.concatenate([[0.0], np.cumsum(durations[list(self.robot_segments[r])])])
 
 
 def build_timeline(mission: Mission, resumed: Collection[tuple[str, str]] = ()) -> Timeline:
@@ -107,7 +111,7 @@ def build_timeline(mission: Mission, resumed: Collection[tuple[str, str]] = ()) 
     resumed = set(resumed)
     segments: list[Segment] = []
     robot_segments: list[tuple[int, ...]] = []
-    rows: list[int] = []
+    counts: list[int] = [0]  # entries of each node's row (the origin's: none)
     cols: list[int] = []
     node = 0
     for ri, robot in enumerate(mission.robots):
@@ -121,9 +125,11 @@ def build_timeline(mission: Mission, resumed: Collection[tuple[str, str]] = ()) 
                 segments.append(Segment(gid, robot.name, ri, len(gids), kind, act.name, act.target, name, prev_node, node))  # type: ignore[arg-type]
                 gids.append(gid)
                 # node time = sum of this robot's durations up to and including gid
-                rows.extend([node] * len(gids))
+                counts.append(len(gids))
                 cols.extend(gids)
                 prev_node = node
         robot_segments.append(tuple(gids))
-    E = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(node + 1, len(segments)))
+    # rows in node order, each row's columns increasing: CSR as it stands
+    E = sp.csr_matrix((np.ones(len(cols)), np.array(cols, dtype=np.int32), np.cumsum([0, *counts], dtype=np.int32)),
+                      shape=(node + 1, len(segments)))
     return Timeline(tuple(segments), tuple(robot_segments), E)

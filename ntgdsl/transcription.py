@@ -28,10 +28,8 @@ built with the mission's own (label kind ``user:<name>``), their cost
 from __future__ import annotations
 
 import logging
-from bisect import bisect_right
-from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,6 +39,7 @@ from ntgdsl.bspline import SplineBasis, spline_basis
 from ntgdsl.dynamics import MODELS, LinearRows, SegmentColumns
 from ntgdsl.hessian_pattern import HessianPattern, build_hessian_pattern, effort_pattern
 from ntgdsl.mission import Mission
+from ntgdsl.row_labels import RowLabels
 from ntgdsl.temporal import TemporalNetwork, check_temporal
 from ntgdsl.timeline import Timeline
 
@@ -52,64 +51,15 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class RowLabel:
-    """What a constraint row means in mission terms."""
-
-    kind: str
-    robots: tuple[str, ...]
-    segment: str = ""
-    tau: float | None = None
-    time: float | None = None
-    detail: str = ""
-
-
-class RowLabels(Sequence):
-    """The :class:`RowLabel` of every linear row, stored as blocks and built on access.
-
-    A mission has thousands of linear rows (most of them target-polygon facets); only a few
-    labels are ever read (to describe a row or count kinds), so blocks are kept compact.
-    """
-
-    def __init__(self) -> None:
-        self._starts: list[int] = []
-        self._blocks: list[tuple[str, tuple[str, ...], str, np.ndarray | None, list[str] | None]] = []
-        self._n = 0
-
-    def add(self, kind: str, robots: tuple[str, ...], segment: str, taus=None, details: list[str] | None = None) -> None:
-        """Append a block: one row per tau (a robot's rows), or one per detail (temporal rows)."""
-        taus = None if taus is None else np.atleast_1d(np.asarray(taus, dtype=float))
-        count = len(details) if details is not None else len(taus)
-        if count:
-            self._starts.append(self._n)
-            self._blocks.append((kind, robots, segment, taus, details))
-            self._n += count
-
-    def __len__(self) -> int:
-        return self._n
-
-    def __getitem__(self, i):
-        if isinstance(i, slice):
-            return [self[j] for j in range(*i.indices(self._n))]
-        i = int(i)
-        if i < 0:
-            i += self._n
-        if not 0 <= i < self._n:
-            raise IndexError(i)
-        b = bisect_right(self._starts, i) - 1
-        kind, robots, segment, taus, details = self._blocks[b]
-        j = i - self._starts[b]
-        if details is not None:
-            return RowLabel(kind, robots, segment, None, None, details[j])
-        return RowLabel(kind, robots, segment, float(taus[j]))
-
-    def kinds(self) -> np.ndarray:
-        """The kind of every row."""
-        out = np.empty(self._n, dtype=object)
-        ends = self._starts[1:] + [self._n]
-        for start, end, block in zip(self._starts, ends, self._blocks):
-            out[start:end] = block[0]
-        return out
+@lru_cache(maxsize=64)
+def _segment_columns(p: int, n_segments: int) -> tuple[SegmentColumns, ...]:
+    """:meth:`Layout.cols` of every segment, made once per layout shape (a re-solve every period asks again)."""
+    out = []
+    for g in range(n_segments):
+        x, y = np.arange(2 * p * g, 2 * p * g + p), np.arange(2 * p * g + p, 2 * p * (g + 1))
+        x.flags.writeable = y.flags.writeable = False
+        out.append(SegmentColumns(x, y, n_segments * 2 * p + g))
+    return tuple(out)
 
 
 @dataclass
@@ -125,10 +75,8 @@ class Layout:
         return self.n_segments * (2 * self.p + 1)
 
     def cols(self, g: int) -> SegmentColumns:
-        """Columns of segment g."""
-        base = g * 2 * self.p
-        return SegmentColumns(np.arange(base, base + self.p), np.arange(base + self.p, base + 2 * self.p),
-                              self.T(g))
+        """Columns of segment g (shared, read only)."""
+        return _segment_columns(self.p, self.n_segments)[g]
 
     def T(self, g: int) -> int:
         """Column of the duration of segment g."""
@@ -170,6 +118,7 @@ class Transcription:
     guess_paths: dict[int, list[np.ndarray]] | None = None
     """Transit polylines of the initial guess [m], per segment id (:mod:`ntgdsl.initial_guess`; kept once made:
     the guess's durations and its coefficients both follow them)."""
+    _pieces: tuple[np.ndarray, np.ndarray] | None = field(default=None, init=False, repr=False, compare=False)
 
     @cached_property
     def length_scale(self) -> float:
@@ -265,19 +214,26 @@ class Transcription:
             gids = np.asarray(self.timeline.robot_segments[r])
             T = Tall[gids]
             b = np.concatenate([[0.0], np.cumsum(T)])
-            k = np.clip(np.searchsorted(b, t, side="right") - 1, 0, len(gids) - 1)
+            k = np.minimum(np.maximum(np.searchsorted(b, t, side="right") - 1, 0), len(gids) - 1)
             parked = t >= b[-1]
-            tau = np.clip(np.where(parked, 1.0, (t - b[k]) / T[k]), 0.0, 1.0)
+            tau = np.minimum(np.maximum(np.where(parked, 1.0, (t - b[k]) / T[k]), 0.0), 1.0)
             out.append({"seg": gids[k], "local": k, "tau": tau, "parked": parked, "T": T, "gids": gids})
             segs.append(gids[k])
             taus.append(tau)
-        pieces = self.basis.curve_pieces(L.coefficients(v))  # every segment: (G, 2, l, k)
+        pieces = self.curve_pieces(v)
         pos, dp = self.basis.evaluate_pieces(pieces, np.concatenate(segs), np.concatenate(taus))
         for i, info in enumerate(out):
             info["p"] = pos[i * len(t):(i + 1) * len(t)]
             info["dp"] = dp[i * len(t):(i + 1) * len(t)]
             info["dp"][info["parked"]] = 0.0
         return out
+
+    def curve_pieces(self, v: np.ndarray) -> np.ndarray:
+        """Every segment's curves at v as polynomial pieces, (G, 2, l, k) (:meth:`SplineBasis.curve_pieces`); the
+        last v's are kept (the terms evaluate one iterate several times)."""
+        if self._pieces is None or not np.array_equal(self._pieces[0], v):
+            self._pieces = (v.copy(), self.basis.curve_pieces(self.layout.coefficients(v)))
+        return self._pieces[1]
 
     def linear_violation(self, v: np.ndarray) -> float:
         """Largest violation of the linear rows."""
@@ -297,6 +253,7 @@ class _Proxy:
     timeline: Timeline
 
 
+@lru_cache(maxsize=16)
 def polygon_slabs(facets: int) -> tuple[np.ndarray, bool]:
     """Facet normals of the regular ``facets``-gon with a facet facing +x, as rows for ``n . z <= a``.
 
@@ -310,18 +267,35 @@ def polygon_slabs(facets: int) -> tuple[np.ndarray, bool]:
     ang = 2 * np.pi * np.arange(k) / facets
     normals = np.stack([np.cos(ang), np.sin(ang)], axis=1)
     normals[np.abs(normals) < 1e-12] = 0.0  # cos(pi/2) is 6e-17: make the axis slabs single-entry rows
+    normals.flags.writeable = False  # shared (made once per facet count)
     return normals, two_sided
+
+
+_TEMPLATES: dict[tuple, list[tuple]] = {}
+""":func:`_segment_template` by (model, robot without its name, start and activities, basis, facets): a re-solve
+every period transcribes the same robots again."""
 
 
 def _segment_template(model: type[FlatModel], robot: Robot, basis: SplineBasis, facets: int) -> list[tuple]:
     """The model's rows of one segment of ``robot`` on template columns (x: 0..p-1, y: p..2p-1, T: 2p), as
-    (row, col, val, lower, upper, kind, tau) blocks."""
+    (row, col, val, lower, upper, kind, tau) blocks (shared: not to be written to)."""
+    key = (model, robot.model_dump_json(exclude={"name", "start", "activities"}), basis.order, basis.intervals,
+           basis.smoothness, facets)
+    if key in _TEMPLATES:
+        return _TEMPLATES[key]
     p = basis.n_coefficients
     rows = LinearRows()
     model.segment_constraints(robot, basis, SegmentColumns(np.arange(p), np.arange(p, 2 * p), 2 * p), rows, facets)
     starts = np.cumsum([0] + rows.count)
-    return [(r - s0, c, v, lo, hi, k, tau) for r, s0, c, v, lo, hi, k, tau
-            in zip(rows.row, starts, rows.col, rows.val, rows.lower, rows.upper, rows.kind, rows.tau)]
+    out = [(r - s0, c, v, lo, hi, k, tau) for r, s0, c, v, lo, hi, k, tau
+           in zip(rows.row, starts, rows.col, rows.val, rows.lower, rows.upper, rows.kind, rows.tau)]
+    for block in out:
+        for a in block[:5] + block[6:]:
+            a.flags.writeable = False
+    if len(_TEMPLATES) > 256:
+        _TEMPLATES.clear()
+    _TEMPLATES[key] = out
+    return out
 
 
 def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: UserTerms | None = None, *,
@@ -360,25 +334,29 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: U
     for ri, robot in enumerate(mission.robots):
         model = MODELS[robot.dynamics]
         gids = tl.robot_segments[ri]
-        first = L.cols(gids[0])
-        for ax, c in enumerate((first.x, first.y)):
-            rows.add(np.array([0]), np.array([c[0]]), np.array([1.0]), np.array([robot.start[ax]]),
-                     np.array([robot.start[ax]]), "start", np.array([0.0]))
-            label_block("start", robot.name, tl.segments[gids[0]].name, 0.0)
-        for g0, g1 in zip(gids[:-1], gids[1:]):
-            a, b = L.cols(g0), L.cols(g1)
-            for c0, c1 in ((a.x, b.x), (a.y, b.y)):
-                rows.add(np.array([0, 0]), np.array([c0[-1], c1[0]]), np.array([1.0, -1.0]), np.zeros(1),
-                         np.zeros(1), "continuity", np.array([1.0]))
-                label_block("continuity", robot.name, f"{tl.segments[g0].name}->{tl.segments[g1].name}", 1.0)
-        # a segment's model rows depend on its columns only: built once on template columns, then moved
+        g_ = np.asarray(gids)
+        G, names = len(gids), [tl.segments[g].name for g in gids]
+        # the start: the first coefficient of x, then of y, of the first segment
+        start = np.asarray(robot.start, dtype=float)
+        rows.add(np.arange(2), 2 * p * g_[0] + np.array([0, p]), np.ones(2), start, start, "start", np.zeros(2))
+        labels.add("start", (robot.name,), names[0], np.zeros(2))
+        # continuity at every boundary between two segments: x row, then y row (last coefficient = next first)
+        if G > 1:
+            last, nxt = 2 * p * g_[:-1, None] + np.array([p - 1, 2 * p - 1]), 2 * p * g_[1:, None] + np.array([0, p])
+            rows.add(np.repeat(np.arange(2 * (G - 1)), 2), np.stack([last, nxt], axis=2).ravel(),
+                     np.tile([1.0, -1.0], 2 * (G - 1)), np.zeros(2 * (G - 1)), np.zeros(2 * (G - 1)), "continuity",
+                     np.ones(2 * (G - 1)))
+            labels.add("continuity", (robot.name,), [f"{a}->{b}" for a, b in zip(names[:-1], names[1:])], np.ones(2))
+        # a segment's model rows depend on its columns only: built once on template columns, then moved onto
+        # every segment of the robot at once (block by block: a block's rows for its first segment, its second, ...)
         template = _segment_template(model, robot, basis, mission.solver.region_facets)
-        for g in gids:
-            c = L.cols(g)
-            where = np.concatenate([c.x, c.y, [c.T]])
-            for row, col, val, lo, hi, kind, tau in template:
-                rows.add(row, where[col], val, lo, hi, kind, tau)
-                label_block(kind, robot.name, tl.segments[g].name, tau)
+        where = np.column_stack([2 * p * g_[:, None] + np.arange(2 * p), L.T(0) + g_])  # (G, 2p + 1): template -> v
+        for row, col, val, lo, hi, kind, tau in template:
+            nb = len(lo)
+            rows.add((row[None, :] + nb * np.arange(G)[:, None]).ravel(), where[:, col].ravel(),
+                     np.concatenate([val] * G), np.concatenate([lo] * G), np.concatenate([hi] * G), kind,
+                     np.concatenate([tau] * G))
+            labels.add(kind, (robot.name,), names, tau)
         nb = len(rows.kind)
         model.robot_constraints(robot, basis, [L.cols(g) for g in gids], rows)
         for kind, tau in zip(rows.kind[nb:], rows.tau[nb:]):
@@ -393,18 +371,22 @@ def transcribe(mission: Mission, network: TemporalNetwork | None = None, user: U
     nr = len(i_idx)
     slab_rows = np.concatenate([np.arange(nr), np.arange(nr)])
     slab_vals = np.concatenate([normals[f_idx, 0], normals[f_idx, 1]])
-    for s in tl.segments:
-        if s.kind != "action":
+    for robot, gids in zip(mission.robots, tl.robot_segments):
+        acts = [tl.segments[g] for g in gids if tl.segments[g].kind == "action"]
+        if not acts:
             continue
-        t = targets[s.target]
-        c = L.cols(s.gid)
-        apothem = t.radius * np.cos(np.pi / nf)
-        # row (i, f): n_f . (C_i - g) <= apothem (and >= -apothem for a slab of an even polygon)
-        c_ = np.concatenate([c.x[i_idx], c.y[i_idx]])
-        mid = normals[f_idx] @ np.asarray(t.position)
-        lb = mid - apothem if two_sided else np.full(nr, -np.inf)
-        rows.add(slab_rows, c_, slab_vals, lb, mid + apothem, "target_region", basis.greville[i_idx])
-        label_block("target_region", s.robot, s.name, basis.greville[i_idx])
+        # row (i, f) of each action segment: n_f . (C_i - g) <= apothem (and >= -apothem for a slab of an even polygon)
+        g_ = np.array([s.gid for s in acts])
+        pos = np.array([targets[s.target].position for s in acts], dtype=float)
+        apothem = np.array([targets[s.target].radius for s in acts]) * np.cos(np.pi / nf)
+        mid = np.concatenate([normals[f_idx] @ q for q in pos])  # per segment, as the checker rounds it
+        hi = mid + np.repeat(apothem, nr)
+        lb = mid - np.repeat(apothem, nr) if two_sided else np.full(len(mid), -np.inf)
+        cx = 2 * p * g_[:, None] + i_idx
+        rows.add((slab_rows[None, :] + nr * np.arange(len(acts))[:, None]).ravel(),
+                 np.concatenate([cx, cx + p], axis=1).ravel(), np.concatenate([slab_vals] * len(acts)), lb, hi,
+                 "target_region", np.concatenate([basis.greville[i_idx]] * len(acts)))
+        labels.add("target_region", (robot.name,), [s.name for s in acts], basis.greville[i_idx])
     # formations with fixed offsets: member curves are translates of the first member's (equal timing
     # from the temporal network), i.e. C_j - C_0 = o_j - o_0 on every coefficient, both axes
     from ntgdsl.terms.formation import formation_segments

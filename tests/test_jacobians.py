@@ -593,16 +593,20 @@ def test_linear_rows_match_what_they_represent(name):
 
 def test_row_labels_are_built_on_access() -> None:
     """RowLabels answers like the list of RowLabel it stands for: length, indexing (negative, slices),
-    iteration, bounds errors and the kind of every row."""
-    from ntgdsl.transcription import RowLabel, RowLabels
+    iteration, bounds errors and the kind of every row; a block over several segments repeats its taus
+    segment by segment."""
+    from ntgdsl.row_labels import RowLabel, RowLabels
 
     labels = RowLabels()
     labels.add("start", ("r1",), "to_a", 0.0)
     labels.add("input_x_max", ("r1",), "to_a", [0.1, 0.5, 0.9])
     labels.add("input_x_max", ("r1",), "to_a", [])  # empty blocks take no rows
+    labels.add("input_y_min", ("r1",), ["to_a", "a", "to_b"], [0.2, 0.8])
+    labels.add("input_y_min", ("r1",), [], [0.2, 0.8])
     labels.add("temporal", (), "", details=["r1.a before r2.b", "r2.b lasts >= 1 s"])
     expected = [RowLabel("start", ("r1",), "to_a", 0.0)] + [
         RowLabel("input_x_max", ("r1",), "to_a", t) for t in (0.1, 0.5, 0.9)] + [
+        RowLabel("input_y_min", ("r1",), s, t) for s in ("to_a", "a", "to_b") for t in (0.2, 0.8)] + [
         RowLabel("temporal", (), "", None, None, d) for d in ("r1.a before r2.b", "r2.b lasts >= 1 s")]
     assert len(labels) == len(expected) and list(labels) == expected
     assert labels[-1] == expected[-1] and labels[1:4] == expected[1:4]

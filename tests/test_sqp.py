@@ -52,6 +52,25 @@ def test_first_qp_is_convex_and_feasible(path: Path) -> None:
         assert qp.primal_residual(x) <= 1e-9
 
 
+@pytest.mark.parametrize("path", [p for p in MISSIONS if p.stem in ("lian_murray_2003", "single_robot_threats")],
+                         ids=lambda p: p.stem)
+def test_the_qp_matrix_holds_the_kept_linear_rows_then_the_linearized_ones(path: Path) -> None:
+    """The QP's constraint matrix, assembled from entries, is tr.A's kept rows then the nonlinear rows' Jacobian,
+    entry for entry as scipy slices and builds them; J @ d from the entries is the matrix product."""
+    tr = ntgdsl.transcribe(ntgdsl.load_mission(path))
+    sqp = Sqp(tr)
+    v = sqp.project(initial_guess(tr))
+    rows = sqp.model.rows(v, sqp.violation_terms(v), 20.0)
+    qp, _, _ = sqp.model.assemble(v, 100.0, 20.0, rows)
+    n, m_lin, kept = tr.layout.n, len(sqp.model.kept_linear), sqp.model.kept_linear
+    assert len(rows.c) > 0 and m_lin > 0 and qp.A.has_sorted_indices
+    A = qp.A.tocsr()
+    assert (A[:m_lin, :n] != tr.A.tocsr()[kept]).nnz == 0 and A[:m_lin, n:].nnz == 0
+    assert (A[m_lin:, :n] != rows.J).nnz == 0
+    d = np.random.default_rng(0).normal(size=n)
+    assert np.allclose(rows.jac_dot(d), rows.J @ d, rtol=1e-12, atol=1e-12)
+
+
 def test_qp_command_describes_rows(paper_mission_path) -> None:
     """`ntg qp` builds the first QP and lists its rows by kind, without solving."""
     r = CliRunner().invoke(app, ["qp", str(paper_mission_path)])

@@ -111,6 +111,38 @@ def test_keep_out_margins_cover_every_instant_of_each_segment() -> None:
             assert reach[0] <= t[1] and t[1] < 1e-3 * T[seg.gid]
 
 
+def test_keep_out_values_are_the_distances_to_each_zone_at_each_sample() -> None:
+    """Each row is R + kappa T - |p(tau) - z| with p the segment's curve at the row's tau (its own evaluation:
+    scipy's B-spline), for two zones; the values kept for the last point are the values at the point it holds
+    now, even after it changed in place, and the SQP cannot write to them."""
+    text = small.one_robot_keep_out().replace(
+        "[[zones]]", '[[zones]]\nname = "z2"\ncenter = [5.0, 10.0]\nradius = 2.0\n\n[[zones]]', 1)
+    tr = transcribe(loads_mission(text))
+    v = initial_guess(tr)
+    term = only(tr, KeepOutTerm)
+    assert len(tr.mission.zones) == 2 and set(term.z) == {0, 1}
+
+    def expected(v):
+        from scipy.interpolate import BSpline
+        T = v[tr.layout.T_slice]
+        C = tr.layout.coefficients(v)
+        out = np.empty(len(term.g))
+        for i, (g, z, tau) in enumerate(zip(term.g, term.z, term.tau)):
+            k = tr.basis.order - 1
+            p = [BSpline(tr.basis.knots, C[g, a], k)(tau) for a in (0, 1)]
+            zone = tr.mission.zones[z]
+            out[i] = term.R[i] + term.kappa[i] * T[g] - math.hypot(p[0] - zone.center[0], p[1] - zone.center[1])
+        return out
+
+    ids, c = term.values_within(v, 10.0)
+    assert np.array_equal(ids, np.arange(len(term.g))) and np.allclose(c, expected(v), atol=1e-9)
+    with pytest.raises(ValueError):
+        c[0] = 0.0
+    v[: tr.layout.T_slice.start] += np.random.default_rng(3).normal(scale=0.5, size=tr.layout.T_slice.start)
+    _, c2 = term.values_within(v, 10.0)
+    assert np.allclose(c2, expected(v), atol=1e-9) and not np.allclose(c2, c)
+
+
 @pytest.mark.parametrize("clearance", [0.02, 0.1])
 def test_start_just_outside_a_keep_out_zone_solves(clearance) -> None:
     """A robot starting clearance [m] outside zone z1 (radius 6 m) is not held to a sampling margin at its

@@ -25,6 +25,12 @@ class PiqpBackend(QPBackend):
     """PIQP (proximal interior point): accurate, iteration count independent of warm start."""
 
     name: ClassVar[str] = "piqp"
+    preconditioner_iter: ClassVar[int] = 0
+    """PIQP's own Ruiz equilibration passes (its default 10). The SQP hands it a QP already scaled (steps in
+    trust-box units, rows divided by their largest entry: :meth:`ntgdsl.qp.QP.scaled`), so none: its set-up
+    costs 20 % less (0.2-0.35 ms of 0.7-1.8 ms on the paper mission's QPs) for the same interior-point
+    iterations on every shipped mission and every ``bench_scale`` row but one (crossings 32: 28 -> 29 SQP
+    iterations, cost -0.01 %)."""
 
     def _split(self, qp: QP) -> dict:
         eq = qp.l == qp.u
@@ -52,6 +58,7 @@ class PiqpBackend(QPBackend):
         # separation sample, nearly parallel) then stalled at a dual residual of 1e-2 for 500 iterations,
         # while a floor of 1e-10 solved them in ~30
         s.reg_finetune_lower_limit = 1e-10
+        s.preconditioner_iter = self.preconditioner_iter
         t0 = time.perf_counter()
         try:
             self._solver.setup(**self._split(qp))

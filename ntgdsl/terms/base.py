@@ -84,7 +84,7 @@ def segment_time(tr: Transcription, v: np.ndarray, g: int, tau):
     start plus ``tau T_g``."""
     T = v[tr.layout.T_slice]
     s = tr.timeline.segments[g]
-    return tr.timeline.boundaries(T)[s.robot_index][s.index] + np.asarray(tau, dtype=float) * T[g]
+    return tr.timeline.robot_boundaries(T, s.robot_index)[s.index] + np.asarray(tau, dtype=float) * T[g]
 
 
 class Term(ABC):
@@ -127,8 +127,15 @@ class Term(ABC):
     def values_within(self, v: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`values`, of which rows known to be below ``-within`` [m] may be left out: they are satisfied, and
         too far from active for a QP whose screen reaches less than ``within``. A term that can tell them
-        cheaply evaluates fewer rows (separation: pairs far apart at the time)."""
-        return self.values(v)
+        cheaply evaluates fewer rows (separation: pairs far apart at the time). The last v's values are kept (read
+        only): the SQP evaluates an iterate again at its end."""
+        last = getattr(self, "_last_values", None)
+        if last is not None and np.array_equal(last[0], v):
+            return last[1]
+        ids, c = self.values(v)
+        ids.flags.writeable = c.flags.writeable = False
+        self._last_values = (np.array(v, dtype=float), (ids, c))
+        return ids, c
 
     @abstractmethod
     def linearize(self, v: np.ndarray, ids: np.ndarray, box: StepBox | None = None) -> Linearization:

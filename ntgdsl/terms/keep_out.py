@@ -2,11 +2,28 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import ClassVar
 
 import numpy as np
 
 from ntgdsl.terms.base import REFINE, Term, segment_rows, segment_time
+
+
+@lru_cache(maxsize=256)
+def _grid(basis, M: int, refined: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A segment's samples: tau (M regular, refined geometrically after tau = 0 for a robot's first segment),
+    the half of the larger gap next to each, and the basis values there (a (len, p) array). Shared: not to be
+    written to."""
+    tau = np.linspace(0.0, 1.0, M)
+    if refined:
+        tau = np.concatenate([[0.0], tau[1] * 2.0 ** -np.arange(REFINE, 0, -1), tau[1:]])  # 1/2**REFINE ... 1/2
+    gaps = np.diff(tau)
+    half_gap = np.maximum(np.concatenate(([0.0], gaps)), np.concatenate((gaps, [0.0]))) / 2
+    out = tau, half_gap, basis.collocation(tau, 0).toarray()
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 class KeepOutTerm(Term):
@@ -35,27 +52,20 @@ class KeepOutTerm(Term):
         # segment's expected duration (1.5 x its lower bound), so the margin stays small on long segments
         lo = tr.network.min_duration
         M = np.maximum(s_.samples_per_segment, np.ceil(s_.separation_rate * 1.5 * lo).astype(int) + 1)
-        fine = 2.0 ** -np.arange(REFINE, 0, -1)  # 1/2**REFINE, ..., 1/2
-        g_list, tau_list, half_gap = [], [], []
-        for g, seg in enumerate(tr.timeline.segments):
-            tau = np.linspace(0.0, 1.0, M[g])
-            if seg.index == 0:
-                tau = np.concatenate([[0.0], tau[1] * fine, tau[1:]])
-            gaps = np.diff(tau)
-            g_list.append(np.full(len(tau), g))
-            tau_list.append(tau)
-            half_gap.append(np.maximum(np.concatenate(([0.0], gaps)), np.concatenate((gaps, [0.0]))) / 2)
-        g_s = np.concatenate(g_list) if G else np.zeros(0, int)
-        tau_s = np.concatenate(tau_list) if G else np.zeros(0)
-        half_gap = np.concatenate(half_gap) if G else np.zeros(0)
+        grids = [_grid(tr.basis, int(M[g]), seg.index == 0) for g, seg in enumerate(tr.timeline.segments)]
+        Ks = sum(len(t) for t, _, _ in grids)
+        g_s = np.repeat(np.arange(G), [len(t) for t, _, _ in grids]) if G else np.zeros(0, int)
+        tau_s = np.concatenate([t for t, _, _ in grids]) if G else np.zeros(0)
+        half_gap = np.concatenate([h for _, h, _ in grids]) if G else np.zeros(0)
+        p = tr.basis.n_coefficients
+        self._blocks = [B for _, _, B in grids]
+        self._Bs = np.concatenate(self._blocks) if G else np.zeros((0, p))  # basis values at every sample
         # row id = sample * Z + zone
         Z = len(zones)
+        self._Z = Z
         self.g = np.repeat(g_s, Z)
-        self.z = np.tile(np.arange(Z), len(g_s))
+        self.z = np.tile(np.arange(Z), Ks)
         self.tau = np.repeat(tau_s, Z)
-        # basis values at each sample once, then one row per (sample, zone)
-        self.B = (tr.basis.collocation(tau_s, 0).toarray()[np.repeat(np.arange(len(tau_s)), Z)] if len(self.tau)
-                  else np.zeros((0, tr.basis.n_coefficients)))
         self.center = np.array([zn.center for zn in zones]).reshape(-1, 2)
         # each robot keeps its own safety radius r_S from the zone boundary
         r_s = np.array([tr.mission.robots[s.robot_index].safety_radius for s in tr.timeline.segments])
@@ -64,11 +74,14 @@ class KeepOutTerm(Term):
         self.kappa = speed[self.g] * np.repeat(half_gap, Z) if G else np.zeros(0)
         self.ids = np.arange(len(self.g))
 
-    def _geom(self, v, ids):
+    def _positions(self, v) -> np.ndarray:
+        """(samples, 2) positions [m] of every sample at v, segment by segment."""
         C = self.tr.layout.coefficients(v)
+        return np.concatenate([B @ C[g].T for g, B in enumerate(self._blocks)]) if self._blocks else np.zeros((0, 2))
+
+    def _geom(self, v, ids):
         g, z = self.g[ids], self.z[ids]
-        pos = np.einsum("kp,kap->ka", self.B[ids], C[g])
-        d = pos - self.center[z]
+        d = self._positions(v)[ids // self._Z] - self.center[z]
         dist = np.hypot(d[:, 0], d[:, 1])
         T = v[self.tr.layout.T_slice][g]
         val = self.R[ids] + self.kappa[ids] * T - dist
@@ -82,7 +95,7 @@ class KeepOutTerm(Term):
 
     def linearize(self, v, ids, box=None):
         g, rid, val, nrm = self._geom(v, ids)
-        B = self.B[rid]
+        B = self._Bs[rid // self._Z]
         # only the k basis functions alive at the sample carry entries
         return segment_rows(self.tr, ids, val, g, -nrm[:, :1] * B, -nrm[:, 1:] * B, self.kappa[rid], B != 0)
 

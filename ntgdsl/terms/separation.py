@@ -37,7 +37,8 @@ def thin_to_peaks(ids: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 class Samples(NamedTuple):
-    """One robot's samples at fixed tau over its whole schedule (a boundary between segments once).
+    """Every robot's samples at fixed tau over its whole schedule (a boundary between segments once), robot after
+    robot (:func:`all_samples`).
 
     A sample's sampling margin is ``(v_i + v_j) / 2`` times the longer of its two gaps to the
     neighbouring samples, ``sum(coef * T[seg]) + const`` [s] (a gap of tau step h on segment g is
@@ -60,7 +61,8 @@ def parked_offsets(m: np.ndarray, dt: float) -> np.ndarray:
     """Time [s] after the end of a robot's schedule of its m-th parked sample (m = 0: the end itself):
     ``dt 2**(m - 1 - REFINE)`` for m <= REFINE (refined next to the end), then ``dt (m - REFINE)``."""
     m = np.asarray(m)
-    return np.where(m <= 0, 0.0, np.where(m <= REFINE, dt * _FINE[np.clip(m, 0, REFINE)], dt * (m - REFINE)))
+    fine = dt * _FINE[np.minimum(np.maximum(m, 0), REFINE)]  # (np.clip on integers costs 4x more)
+    return np.where(m <= 0, 0.0, np.where(m <= REFINE, fine, dt * (m - REFINE)))
 
 
 def parked_count(gap: np.ndarray, dt: float) -> np.ndarray:
@@ -73,41 +75,42 @@ def parked_count(gap: np.ndarray, dt: float) -> np.ndarray:
     return np.where(gap <= 0, 0, np.where(gap <= dt / 2, np.clip(fine, 1, REFINE), REFINE + np.ceil(gap / dt))).astype(int)
 
 
-def robot_samples(tr, r: int, rate: float) -> Samples:
-    """Samples of robot r: at least ``rate`` per second of each segment's reference duration,
-    refined towards t = 0 and towards the robot's end (fixed points, where the exact distance is
-    known: there the margin shrinks with the step)."""
-    gids = tr.timeline.robot_segments[r]
+def all_samples(tr, rate: float) -> tuple[Samples, np.ndarray]:
+    """Samples of every robot: at least ``rate`` per second of each segment's reference duration, refined
+    towards t = 0 and towards the robot's end (fixed points, where the exact distance is known: there the
+    margin shrinks with the step); and where each robot's samples start in the table (and the end)."""
+    segs = tr.timeline.robot_segments
+    nseg, gids = np.array([len(g) for g in segs], dtype=int), np.concatenate([np.asarray(g, dtype=int) for g in segs])
+    local = np.arange(len(gids)) - np.repeat(np.cumsum(nseg) - nseg, nseg)
+    first, last = local == 0, local == np.repeat(nseg - 1, nseg)
     fine = 2.0 ** -np.arange(1, REFINE + 1)  # 1/2, 1/4, ...
-    seg, loc, tau = [], [], []
-    for l, g in enumerate(gids):
-        K = max(2, int(np.ceil(rate * tr.reference_durations[g])))
-        h = 1.0 / K
-        t = np.linspace(0.0, 1.0, K + 1)
-        if l == 0:
-            t = np.concatenate([[0.0], np.sort(h * fine), t[1:]])
-        if l == len(gids) - 1:
-            t = np.concatenate([t[:-1], np.sort(1.0 - h * fine), [1.0]])
-        t = t if l == 0 else t[1:]  # tau = 0 of a later segment is tau = 1 of the one before
-        seg.append(np.full(len(t), g)); loc.append(np.full(len(t), l)); tau.append(t)
-    seg, loc, tau = np.concatenate(seg), np.concatenate(loc), np.concatenate(tau)
-    K = len(tau)
-    # gap i, between samples i and i + 1, lies in the segment of sample i + 1
-    gap_seg = seg[1:]
-    gap_h = np.where(seg[1:] == seg[:-1], tau[1:] - tau[:-1], tau[1:])
-    m_seg = np.full((K, 2), -1)
-    m_coef = np.zeros((K, 2))
-    m_const = np.zeros(K)
-    left_seg, left_h = np.r_[-1, gap_seg], np.r_[0.0, gap_h]
-    right_seg, right_h = np.r_[gap_seg, -1], np.r_[gap_h, 0.0]
+    Ks = np.maximum(2, np.ceil(rate * tr.reference_durations[gids]).astype(int))
+    # segment l at tau = j / K_l as linspace has them, j = 0 .. K_l (from 1 after a robot's first: tau = 0 of a later
+    # segment is tau = 1 of the one before); then the refinements after a robot's first sample and before its last
+    counts = Ks + first
+    at = np.repeat(np.arange(len(gids)), counts)  # each sample's segment, in the flat list
+    j = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + ~first[at]
+    tau = np.where(j == Ks[at], 1.0, j * (1.0 / Ks[at]))
+    start = np.cumsum(counts) - counts
+    where = np.concatenate([np.repeat(start[first] + 1, REFINE), np.repeat((start + counts - 1)[last], REFINE)])
+    tau = np.insert(tau, where, np.concatenate([(fine[None, ::-1] / Ks[first][:, None]).ravel(),
+                                                (1.0 - fine[None, :] / Ks[last][:, None]).ravel()]))
+    at = np.insert(at, where, np.concatenate([np.repeat(np.flatnonzero(first), REFINE),
+                                              np.repeat(np.flatnonzero(last), REFINE)]))
+    seg, loc = gids[at], local[at]
+    offs = np.concatenate([[0], np.cumsum(np.add.reduceat(counts, np.cumsum(nseg) - nseg) + 2 * REFINE)])
+    # gap i, between samples i and i + 1, lies in the segment of sample i + 1 (none between two robots)
+    gap_seg, gap_h = seg[1:], np.where(seg[1:] == seg[:-1], tau[1:] - tau[:-1], tau[1:])
+    left_seg, left_h = np.concatenate([[-1], gap_seg]), np.concatenate([[0.0], gap_h])
+    right_seg, right_h = np.concatenate([gap_seg, [-1]]), np.concatenate([gap_h, [0.0]])
+    left_seg[offs[:-1]], left_h[offs[:-1]], right_seg[offs[1:] - 1], right_h[offs[1:] - 1] = -1, 0.0, -1, 0.0
     same = left_seg == right_seg
-    m_seg[:, 0] = left_seg
-    m_coef[:, 0] = np.where(same, np.maximum(left_h, right_h), left_h)
-    m_seg[:, 1] = np.where(same, -1, right_seg)
-    m_coef[:, 1] = np.where(same, 0.0, right_h)
-    m_const[-1] = parked_offsets(np.array(1), 1.0 / rate)  # after the end: the first parked gap
+    m_seg = np.stack([left_seg, np.where(same, -1, right_seg)], axis=1)
+    m_coef = np.stack([np.where(same, np.maximum(left_h, right_h), left_h), np.where(same, 0.0, right_h)], axis=1)
+    m_const = np.zeros(len(tau))
+    m_const[offs[1:] - 1] = parked_offsets(np.array(1), 1.0 / rate)  # after a robot's end: the first parked gap
     m_coef[m_seg < 0] = 0.0
-    return Samples(seg, loc, tau, m_seg, m_coef, m_const)
+    return Samples(seg, loc, tau, m_seg, m_coef, m_const), offs
 
 
 class SeparationTerm(Term):
@@ -115,7 +118,7 @@ class SeparationTerm(Term):
 
     With ``sign = -1`` the term is the communication range ``|p_i - p_j| - (R - margin) <= 0``.
 
-    Each pair is sampled on the fixed tau grid (:func:`robot_samples`) of its *primary* robot p,
+    Each pair is sampled on the fixed tau grid (:func:`all_samples`) of its *primary* robot p,
     the one whose schedule is longer at the reference durations: a sample of p's segment g is at
     ``t = s_g + tau T_g``, and the other robot q is evaluated where it is at t (its segment and tau
     there, or its final position once it has finished). Once p has finished, rows continue at
@@ -147,17 +150,14 @@ class SeparationTerm(Term):
         self.distance = distance
         self.pairs = list(combinations(range(len(tr.mission.robots)), 2))
         tl = tr.timeline
-        self.samples = [robot_samples(tr, r, rate) for r in range(len(tr.mission.robots))]
+        # every robot's samples in one table; robot r's start at _offs[r]
+        samples, self._offs = all_samples(tr, rate)
+        self._seg, self._loc, self._tau, self._mseg, self._mcoef, self._mconst = samples
         H_ref = np.array([tr.reference_durations[list(g)].sum() for g in tl.robot_segments])
         # primary p and other robot q of each pair
         self._p = np.array([i if H_ref[i] >= H_ref[j] else j for i, j in self.pairs], dtype=int)
         self._q = np.array([j if H_ref[i] >= H_ref[j] else i for i, j in self.pairs], dtype=int)
-        self._KA = np.array([len(self.samples[p].tau) for p in self._p], dtype=int)  # fixed rows per pair
-        # every robot's samples in one table; robot r's start at _offs[r]
-        self._offs = np.cumsum([0] + [len(s.tau) for s in self.samples])
-        cat = lambda key: np.concatenate([getattr(s, key) for s in self.samples])  # noqa: E731
-        self._seg, self._loc, self._tau = cat("seg"), cat("local"), cat("tau")
-        self._mseg, self._mcoef, self._mconst = cat("margin_seg"), cat("margin_coef"), cat("margin_const")
+        self._KA = np.diff(self._offs)[self._p].astype(int)  # fixed rows per pair
         # robots' segments: gid of (robot, local), count, and where each robot's run starts in the flat list
         self._nseg = np.array([len(g) for g in tl.robot_segments], dtype=int)
         self._first = np.cumsum(self._nseg) - self._nseg
@@ -274,10 +274,10 @@ class SeparationTerm(Term):
         loc_q = np.clip(np.searchsorted(keys, q * span + t, side="right") - 1 - self._first[q], 0, self._nseg[q] - 1)
         seg_q = self._gids[self._first[q] + loc_q]
         parked_q = t >= H[q]
-        tau_q = np.clip(np.where(parked_q, 1.0, (t - seg_start[seg_q]) / T[seg_q]), 0.0, 1.0)
-        pieces = tr.basis.curve_pieces(L.coefficients(v))
-        pp, _ = tr.basis.evaluate_pieces(pieces, seg_p, tau_p)
-        pq, dq = tr.basis.evaluate_pieces(pieces, seg_q, tau_q)
+        tau_q = np.minimum(np.maximum(np.where(parked_q, 1.0, (t - seg_start[seg_q]) / T[seg_q]), 0.0), 1.0)
+        both, dboth = tr.basis.evaluate_pieces(tr.curve_pieces(v), np.concatenate([seg_p, seg_q]),
+                                               np.concatenate([tau_p, tau_q]))
+        pp, pq, dq = both[: len(ids)], both[len(ids):], dboth[len(ids):]
         speed = tr.speed
         vpq = speed[p] + speed[q]
         margin = np.where(fixed, 0.5 * vpq * self._gaps(T, idx),
@@ -382,13 +382,12 @@ class SeparationTerm(Term):
         T0 = L.T_slice.start
         rr, cc, vv = [], [], []  # entries every QP row of an id has: coefficients and the sampling margin
         # d(c)/d(p_p) = -sign * n,  d(c)/d(p_q) = +sign * n
-        for seg, tau, s in ((geo["seg_p"], geo["tau_p"], -self.sign), (geo["seg_q"], geo["tau_q"], self.sign)):
-            B0 = self.tr.basis.collocation_dense(tau, 0)
+        B_pq = self.tr.basis.collocation_dense(np.concatenate([geo["tau_p"], geo["tau_q"]]), 0)
+        for seg, B0, s in ((geo["seg_p"], B_pq[:n], -self.sign), (geo["seg_q"], B_pq[n:], self.sign)):
             cols = (seg * 2 * p)[:, None] + np.arange(2 * p)[None, :]
             vals = s * np.concatenate([nrm[:, :1] * B0, nrm[:, 1:] * B0], axis=1)
             alive = np.concatenate([B0 != 0, B0 != 0], axis=1)  # only the k basis functions alive at tau
-            rr.append(np.broadcast_to(np.arange(n)[:, None], alive.shape)[alive])
-            cc.append(cols[alive]); vv.append(vals[alive])
+            rr.append(np.nonzero(alive)[0]); cc.append(cols[alive]); vv.append(vals[alive])
         mseg, mcoef = self._mseg[geo["idx"]], self._mcoef[geo["idx"]]
         for side in (0, 1):  # the sampling margin of a fixed row grows with its gaps' durations
             on = geo["fixed"] & (mseg[:, side] >= 0)
@@ -404,7 +403,7 @@ class SeparationTerm(Term):
             tau_eff = np.where(full, 1.0, tau)
             coef = np.where(lidx < loc_eff[:, None], 1.0, np.where(lidx == loc_eff[:, None], tau_eff[:, None], 0.0))
             keep = coef != 0
-            cr.append(np.broadcast_to(np.arange(n)[:, None], keep.shape)[keep])
+            cr.append(np.nonzero(keep)[0])
             ccol.append(T0 + self._GID[robot][keep])
             cv.append(sgn * coef[keep])
         cr, ccol, cv = np.concatenate(cr), np.concatenate(ccol), np.concatenate(cv)
@@ -438,7 +437,8 @@ class SeparationTerm(Term):
     def _split_rows(self, ids: np.ndarray, value: np.ndarray, box) -> np.ndarray:
         """Rows to split robot by robot: in a dense QP (:attr:`dense_pairs`), those further than :attr:`couple_within`
         from active (a split contact could not slide); none otherwise, nor without a box (polish, checker)."""
-        if box is None or len(np.unique(ids // _BIG)) <= self.dense_pairs * len(self._nseg):
+        if box is None or len(ids) <= self.dense_pairs * len(self._nseg) or (
+                len(np.unique(ids // _BIG)) <= self.dense_pairs * len(self._nseg)):
             return np.zeros(len(ids), bool)
         return value < -self.couple_within * self.tr.length_scale / 100.0
 
