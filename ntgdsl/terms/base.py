@@ -110,6 +110,7 @@ class Term(ABC):
 
     def __init__(self, tr: Transcription) -> None:
         self.tr = tr
+        self._last_values: tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
 
     @abstractmethod
     def values(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -129,7 +130,7 @@ class Term(ABC):
         too far from active for a QP whose screen reaches less than ``within``. A term that can tell them
         cheaply evaluates fewer rows (separation: pairs far apart at the time). The last v's values are kept (read
         only): the SQP evaluates an iterate again at its end."""
-        last = getattr(self, "_last_values", None)
+        last = self._last_values
         if last is not None and np.array_equal(last[0], v):
             return last[1]
         ids, c = self.values(v)

@@ -73,11 +73,16 @@ class KeepOutTerm(Term):
         speed = tr.speed[[s.robot_index for s in tr.timeline.segments]] if G else np.zeros(0)
         self.kappa = speed[self.g] * np.repeat(half_gap, Z) if G else np.zeros(0)
         self.ids = np.arange(len(self.g))
+        self._last_positions: tuple[np.ndarray, np.ndarray] | None = None
 
     def _positions(self, v) -> np.ndarray:
-        """(samples, 2) positions [m] of every sample at v, segment by segment."""
-        C = self.tr.layout.coefficients(v)
-        return np.concatenate([B @ C[g].T for g, B in enumerate(self._blocks)]) if self._blocks else np.zeros((0, 2))
+        """(samples, 2) positions [m] of every sample at v, segment by segment; the last v's are kept (the merit and
+        then the QP's rows read one iterate)."""
+        if self._last_positions is None or not np.array_equal(self._last_positions[0], v):
+            C = self.tr.layout.coefficients(v)
+            pos = np.concatenate([B @ C[g].T for g, B in enumerate(self._blocks)]) if self._blocks else np.zeros((0, 2))
+            self._last_positions = (np.array(v, dtype=float), pos)
+        return self._last_positions[1]
 
     def _geom(self, v, ids):
         g, z = self.g[ids], self.z[ids]
