@@ -3,7 +3,7 @@
 Usage: python benchmarks/bench_distributed.py [--missions missions/*.toml] [--swap 4,8,16,32] [--crossings 8,16,32]
                                               [--seed 1] [--workers 2] [--skip-over S]
 
-For every shipped mission and the scale benchmark's scenarios (``ntgdsl.scenarios``: swap, random crossings with
+For every shipped mission and the scale benchmark's scenarios (``ntgdsl.mission.scenarios``: swap, random crossings with
 a seed) it solves both modes and prints: robots, modules, the centralized cost, SQP iterations and wall time,
 the distributed status, cost gap to the centralized plan, rounds, module SQP iterations, wall time (modules on
 ``--workers`` processes), and the independent checker's verdict on the joint plan. ``--skip-over S`` leaves
@@ -22,10 +22,10 @@ from rich.console import Console
 from rich.table import Table
 
 import ntgdsl
-from ntgdsl import scenarios
-from ntgdsl.distributed import solve_distributed
-from ntgdsl.batch import make_executor
-from ntgdsl.module_runners import ExecutorRunner, serial
+from ntgdsl.batch.executors import make_executor
+from ntgdsl.distributed.planner import solve_distributed
+from ntgdsl.distributed.runners import ExecutorRunner, serial
+from ntgdsl.mission import scenarios
 from ntgdsl.verify import verify
 
 
@@ -44,8 +44,15 @@ def row(name: str, mission: ntgdsl.Mission, workers: int, skip: bool) -> list[st
         d = solve_distributed(mission, runner=serial)
     td = time.perf_counter() - t0
     report = verify(d)
-    return head + [d.status.value, str(len(d.modules)), f"{100 * (d.cost / c.cost - 1):+.2f} %", str(len(d.rounds) - 1),
-                   str(d.iterations), f"{td:.2f}", "yes" if report.ok else f"no ({report.max_violation:.2g})"]
+    return head + [
+        d.status.value,
+        str(len(d.modules)),
+        f"{100 * (d.cost / c.cost - 1):+.2f} %",
+        str(len(d.rounds) - 1),
+        str(d.iterations),
+        f"{td:.2f}",
+        "yes" if report.ok else f"no ({report.max_violation:.2g})",
+    ]
 
 
 def main() -> None:
@@ -61,14 +68,29 @@ def main() -> None:
     load = os.getloadavg()
     console.print(f"modules on {args.workers} process(es); load average {load[0]:.2f} on {os.cpu_count()} cores")
     table = Table(title="centralized vs distributed (one NTG module per robot)")
-    for col in ("mission", "robots", "central cost", "SQP it", "central [s]", "distributed", "modules", "cost gap",
-                "rounds", "module SQP it", "distributed [s]", "verified"):
+    for col in (
+        "mission",
+        "robots",
+        "central cost",
+        "SQP it",
+        "central [s]",
+        "distributed",
+        "modules",
+        "cost gap",
+        "rounds",
+        "module SQP it",
+        "distributed [s]",
+        "verified",
+    ):
         table.add_column(col, justify="left" if col in ("mission", "distributed", "verified") else "right")
-    cases: list[tuple[str, ntgdsl.Mission]] = [(os.path.basename(p)[:-5], ntgdsl.load_mission(p))
-                                               for p in sorted(glob.glob(args.missions))]
+    cases: list[tuple[str, ntgdsl.Mission]] = [
+        (os.path.basename(p)[:-5], ntgdsl.load_mission(p)) for p in sorted(glob.glob(args.missions))
+    ]
     cases += [(f"swap {n}", scenarios.swap(n)) for n in map(int, filter(None, args.swap.split(",")))]
-    cases += [(f"crossings {n} (seed {args.seed})", scenarios.crossings(n, args.seed))
-              for n in map(int, filter(None, args.crossings.split(",")))]
+    cases += [
+        (f"crossings {n} (seed {args.seed})", scenarios.crossings(n, args.seed))
+        for n in map(int, filter(None, args.crossings.split(",")))
+    ]
     last: dict[str, float] = {}
     for name, mission in cases:
         family = name.split(" ")[0]

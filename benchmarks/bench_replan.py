@@ -1,4 +1,4 @@
-"""Benchmark re-solves (ntgdsl.replan): the paper mission replanned every period, warm, against cold solves.
+"""Benchmark re-solves (ntgdsl.replanning.replan): the paper mission replanned every period, warm, against cold solves.
 
 Usage: python benchmarks/bench_replan.py [MISSION.toml] [--period 1.0] [--repeats 5] [--zone X,Y,R] [--at 5.0]
                                           [--stages T]
@@ -53,10 +53,19 @@ def run(mission, period: float, repeats: int, zone: Zone | None, at_zone: float,
     k = 1
     while k * period < plan.horizon:
         at = k * period
-        world = mission.model_copy(update={"zones": [*mission.zones, zone]}) if zone is not None and at >= at_zone else mission
+        world = (
+            mission.model_copy(update={"zones": [*mission.zones, zone]})
+            if zone is not None and at >= at_zone
+            else mission
+        )
         warm_t, new = timed(plan, at, world, True, repeats)
-        row = {"t": at, "event": zone is not None and abs(at - at_zone) < 1e-9, "warm_ms": 1e3 * warm_t,
-               "iterations": new.iterations, "status": new.status.value}
+        row = {
+            "t": at,
+            "event": zone is not None and abs(at - at_zone) < 1e-9,
+            "warm_ms": 1e3 * warm_t,
+            "iterations": new.iterations,
+            "status": new.status.value,
+        }
         if cold:
             cold_t, c = timed(plan, at, world, False, repeats)
             row.update(cold_ms=1e3 * cold_t, cold_iterations=c.iterations, ratio=warm_t / cold_t)
@@ -71,13 +80,13 @@ STAGES = (  # (label, module file, function): the pipeline of one re-solve, oute
     ("remaining mission", "remaining.py", "remaining_mission"),
     ("transcription", "transcription.py", "transcribe"),
     ("  its nonlinear terms", "__init__.py", "build_terms"),
-    ("SQP set-up", "sqp.py", "__init__"),
-    ("SQP", "sqp.py", "solve"),
-    ("  merit evaluations", "sqp.py", "merit"),
+    ("SQP set-up", "trust_region.py", "__init__"),
+    ("SQP", "trust_region.py", "solve"),
+    ("  merit evaluations", "trust_region.py", "merit"),
     ("  screened rows, linearized", "qp_model.py", "rows"),
     ("  QP assembly", "qp_model.py", "assemble"),
-    ("  QP solves (scaling and backend)", "sqp.py", "_solve_qp"),
-    ("  final check", "sqp.py", "_finish"),
+    ("  QP solves (scaling and backend)", "trust_region.py", "solve_qp"),
+    ("  final check", "trust_region.py", "_finish"),
     ("history and re-solve stitched", "replan.py", "stitch"),
 )
 
@@ -90,9 +99,13 @@ def stages(plan, at: float, mission, console: Console, n: int = 50) -> None:
     for _ in range(n):
         out = ntgdsl.replan(plan, at, mission)
     prof.disable()
-    stats = pstats.Stats(prof).stats  # (file, line, function) -> (calls, primitive calls, own time, cumulative, callers)
-    table = Table(title=f"one re-solve at t = {at:g} s, nothing changed ({out.iterations} SQP iteration(s)), "
-                        f"mean of {n} under cProfile")
+    stats = pstats.Stats(
+        prof
+    ).stats  # (file, line, function) -> (calls, primitive calls, own time, cumulative, callers)
+    table = Table(
+        title=f"one re-solve at t = {at:g} s, nothing changed ({out.iterations} SQP iteration(s)), "
+        f"mean of {n} under cProfile"
+    )
     for col in ("stage", "calls", "ms", "share"):
         table.add_column(col, justify="left" if col == "stage" else "right")
     total = None
@@ -111,16 +124,23 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--zone", default="90,160,10", help="pop-up zone x,y,radius [m]")
     ap.add_argument("--at", type=float, default=5.0, help="when the zone pops up [s]")
-    ap.add_argument("--stages", type=float, default=None, metavar="T",
-                    help="instead: where a re-solve at T [s] with nothing changed spends its time")
+    ap.add_argument(
+        "--stages",
+        type=float,
+        default=None,
+        metavar="T",
+        help="instead: where a re-solve at T [s] with nothing changed spends its time",
+    )
     args = ap.parse_args()
     mission = ntgdsl.load_mission(args.mission)
     x, y, r = (float(v) for v in args.zone.split(","))
     zone = Zone(name="popup", center=(x, y), radius=r)
     console = Console(width=150)
     load = os.getloadavg()
-    console.print(f"{mission.name}: re-solve every {args.period:g} s, median of {args.repeats} runs each; "
-                  f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
+    console.print(
+        f"{mission.name}: re-solve every {args.period:g} s, median of {args.repeats} runs each; "
+        f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores"
+    )
 
     if args.stages is not None:
         stages(ntgdsl.solve(mission), args.stages, mission, console)
@@ -128,26 +148,36 @@ def main() -> None:
     same = run(mission, args.period, args.repeats, None, args.at, cold=False)
     its = [r["iterations"] for r in same]
     warm = [r["warm_ms"] for r in same]
-    console.print(f"no change: {len(same)} re-solves, SQP iterations {sorted(set(its))} "
-                  f"({sum(i == 1 for i in its)} of {len(its)} with 1), warm median {statistics.median(warm):.1f} ms, "
-                  f"max {max(warm):.1f} ms")
+    console.print(
+        f"no change: {len(same)} re-solves, SQP iterations {sorted(set(its))} "
+        f"({sum(i == 1 for i in its)} of {len(its)} with 1), warm median {statistics.median(warm):.1f} ms, "
+        f"max {max(warm):.1f} ms"
+    )
 
     pop = run(mission, args.period, args.repeats, zone, args.at, cold=True)
     table = Table(title=f"pop-up zone at t = {args.at:g} s, center ({x:g}, {y:g}) m, radius {r:g} m")
     for col in ("t [s]", "SQP it (warm)", "warm [ms]", "SQP it (cold)", "cold [ms]", "warm / cold", "status"):
         table.add_column(col, justify="right")
     for row in pop:
-        table.add_row(f"{row['t']:g}" + (" (zone)" if row["event"] else ""), str(row["iterations"]),
-                      f"{row['warm_ms']:.1f}", str(row["cold_iterations"]), f"{row['cold_ms']:.1f}",
-                      f"{row['ratio']:.2f}", row["status"])
+        table.add_row(
+            f"{row['t']:g}" + (" (zone)" if row["event"] else ""),
+            str(row["iterations"]),
+            f"{row['warm_ms']:.1f}",
+            str(row["cold_iterations"]),
+            f"{row['cold_ms']:.1f}",
+            f"{row['ratio']:.2f}",
+            row["status"],
+        )
     console.print(table)
     w = [r["warm_ms"] for r in pop]
     ratio = [r["ratio"] for r in pop]
     event = next(r for r in pop if r["event"])
-    console.print(f"pop-up zone: warm median {statistics.median(w):.1f} ms (target <= 10), max {max(w):.1f} ms "
-                  f"(target <= 50; the re-solve at the event: {event['warm_ms']:.1f} ms, {event['iterations']} SQP "
-                  f"iterations, cold {event['cold_ms']:.1f} ms), warm / cold median {statistics.median(ratio):.2f} "
-                  f"(target <= 0.3), at the event {event['ratio']:.2f}")
+    console.print(
+        f"pop-up zone: warm median {statistics.median(w):.1f} ms (target <= 10), max {max(w):.1f} ms "
+        f"(target <= 50; the re-solve at the event: {event['warm_ms']:.1f} ms, {event['iterations']} SQP "
+        f"iterations, cold {event['cold_ms']:.1f} ms), warm / cold median {statistics.median(ratio):.2f} "
+        f"(target <= 0.3), at the event {event['ratio']:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 Usage: python benchmarks/bench_scale.py [--swap 4,8,16,32,64] [--crossings 8,16,32] [--seed 1]
                                         [--backend piqp] [--repeats 1]
 
-Scenarios from :mod:`ntgdsl.scenarios`: ``swap(N)`` (N robots on a circle, each to the opposite
+Scenarios from :mod:`ntgdsl.mission.scenarios`: ``swap(N)`` (N robots on a circle, each to the opposite
 point: everyone crosses the centre) and ``crossings(N, seed)`` (robots enter a square from two edges,
 two visits each, ``before`` relations between random pairs). For each N it prints the NLP size, the
 robot pairs (all, and those the separation's broad phase keeps at the final plan), the rows of the
@@ -23,8 +23,8 @@ from rich.console import Console
 from rich.table import Table
 
 import ntgdsl
-from ntgdsl import scenarios
-from ntgdsl.terms import SeparationTerm
+from ntgdsl.mission import scenarios
+from ntgdsl.transcription.terms import SeparationTerm
 from ntgdsl.verify import verify
 
 _BIG = 10_000_000
@@ -42,9 +42,20 @@ def row(name: str, mission: ntgdsl.Mission, backend: str, repeats: int) -> list[
     sep = next((t for t in tr.terms if isinstance(t, SeparationTerm)), None)
     near = len(np.unique(sep.values(sol.v)[0] // _BIG)) if sep is not None else 0
     share = sol.result.qp_time / sol.solve_time if sol.solve_time else 0.0
-    return [name, str(tr.layout.n), str(n * (n - 1) // 2), str(near), str(max((i.rows for i in h), default=0)),
-            sol.status.value, str(sol.iterations), str(sum(not (i.accepted or i.stopped) for i in h)),
-            f"{statistics.median(times):.2f}", f"{share:.0%}", f"{sol.cost:.1f}", f"{verify(sol).max_violation:.1e}"]
+    return [
+        name,
+        str(tr.layout.n),
+        str(n * (n - 1) // 2),
+        str(near),
+        str(max((i.rows for i in h), default=0)),
+        sol.status.value,
+        str(sol.iterations),
+        str(sum(not (i.accepted or i.stopped) for i in h)),
+        f"{statistics.median(times):.2f}",
+        f"{share:.0%}",
+        f"{sol.cost:.1f}",
+        f"{verify(sol).max_violation:.1e}",
+    ]
 
 
 def main() -> None:
@@ -56,13 +67,28 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=1)
     args = ap.parse_args()
     table = Table(title=f"ntg scaling with the team ({args.backend}, median of {args.repeats})")
-    for col in ("scenario", "variables", "pairs", "pairs near", "largest QP rows", "status", "SQP it", "rejected",
-                "wall [s]", "QP share", "cost", "max violation"):
+    for col in (
+        "scenario",
+        "variables",
+        "pairs",
+        "pairs near",
+        "largest QP rows",
+        "status",
+        "SQP it",
+        "rejected",
+        "wall [s]",
+        "QP share",
+        "cost",
+        "max violation",
+    ):
         table.add_column(col, justify="left" if col in ("scenario", "status") else "right")
     console = Console(width=200)
     cases = [(f"swap {n}", scenarios.swap(int(n))) for n in args.swap.split(",") if n]
-    cases += [(f"crossings {n} (seed {args.seed})", scenarios.crossings(int(n), args.seed))
-              for n in args.crossings.split(",") if n]
+    cases += [
+        (f"crossings {n} (seed {args.seed})", scenarios.crossings(int(n), args.seed))
+        for n in args.crossings.split(",")
+        if n
+    ]
     for name, mission in cases:
         table.add_row(*row(name, mission, args.backend, args.repeats))
         console.log(f"{name} done")

@@ -26,7 +26,17 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
     table = Table(title=f"ntg solve benchmark (median of {args.repeats} after 1 warm-up)")
-    for col in ("mission", "backend", "status", "median [ms]", "min–max [ms]", "SQP it", "QP share", "cost", "max violation"):
+    for col in (
+        "mission",
+        "backend",
+        "status",
+        "median [ms]",
+        "min–max [ms]",
+        "SQP it",
+        "QP share",
+        "cost",
+        "max violation",
+    ):
         table.add_column(col, justify="left" if col in ("mission", "backend", "status") else "right")
     for path in args.missions:
         mission = ntgdsl.load_mission(path)
@@ -40,9 +50,17 @@ def main() -> None:
                 sols.append(sol)
             sol = sols[-1]
             qp_share = sol.result.qp_time / sol.solve_time if sol.solve_time else 0.0
-            table.add_row(mission.name, backend, sol.status.value, f"{statistics.median(times) * 1e3:.1f}",
-                          f"{min(times) * 1e3:.0f}–{max(times) * 1e3:.0f}", str(sol.iterations), f"{qp_share:.0%}",
-                          f"{sol.cost:.6f}", f"{verify(sol).max_violation:.1e}")
+            table.add_row(
+                mission.name,
+                backend,
+                sol.status.value,
+                f"{statistics.median(times) * 1e3:.1f}",
+                f"{min(times) * 1e3:.0f}–{max(times) * 1e3:.0f}",
+                str(sol.iterations),
+                f"{qp_share:.0%}",
+                f"{sol.cost:.6f}",
+                f"{verify(sol).max_violation:.1e}",
+            )
     Console(width=180).print(table)
 
 

@@ -7,7 +7,7 @@ Copies: ``--shifted`` with every target moved by up to 4 m and every start by up
 input bounds make rotations genuinely different problems). Each copy is solved once and checked by
 the independent verifier. One number per copy shows whether a change helps in general or only on the
 mission it was tuned on: iteration counts of one mission move by several with small changes.
-The copies come from :mod:`ntgdsl.variants`, as those of ``ntg sweep`` (which draws shift and
+The copies come from :mod:`ntgdsl.mission.variants`, as those of ``ntg sweep`` (which draws shift and
 rotation from one seed per copy and can run them in parallel).
 """
 
@@ -23,7 +23,7 @@ from rich.console import Console
 from rich.table import Table
 
 import ntgdsl
-from ntgdsl.variants import rotated, shifted
+from ntgdsl.mission.variants import rotated, shifted
 from ntgdsl.verify import verify
 
 
@@ -50,12 +50,16 @@ def main() -> None:
         failed += not ok
         its.append(sol.iterations)
         times.append(el)
-        table.add_row(name, sol.status.value, str(sol.iterations), f"{el * 1e3:.0f}", f"{sol.cost:.3f}", "yes" if ok else "NO")
+        table.add_row(
+            name, sol.status.value, str(sol.iterations), f"{el * 1e3:.0f}", f"{sol.cost:.3f}", "yes" if ok else "NO"
+        )
     console = Console(width=120)
     console.print(table)
-    console.print(f"SQP iterations: total {sum(its)}, median {statistics.median(its):g}, max {max(its)}; "
-                  f"time: median {statistics.median(times) * 1e3:.0f} ms, max {max(times) * 1e3:.0f} ms; "
-                  f"not converged or not verified: {failed}")
+    console.print(
+        f"SQP iterations: total {sum(its)}, median {statistics.median(its):g}, max {max(its)}; "
+        f"time: median {statistics.median(times) * 1e3:.0f} ms, max {max(times) * 1e3:.0f} ms; "
+        f"not converged or not verified: {failed}"
+    )
 
 
 if __name__ == "__main__":

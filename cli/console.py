@@ -7,13 +7,14 @@ Every command module prints through these, so an error looks the same whichever 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, Iterator
+from typing import Any
 
 from rich.console import Console
 from rich.text import Text
 
-from ntgdsl.json_safe import json_safe
+from ntgdsl.io.json_safe import json_safe
 
 EXIT_OK, EXIT_NO_SOLUTION, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 """0 ok, 1 no solution found, 2 bad input or usage, 130 stopped by Ctrl+C."""

@@ -10,7 +10,7 @@ from rich.table import Table
 
 if TYPE_CHECKING:
     from ntgdsl.mission import Mission
-    from ntgdsl.temporal import TemporalNetwork
+    from ntgdsl.temporal.network import TemporalNetwork
 
 
 def tightened_relations(path: Path, mission: Mission, net: TemporalNetwork) -> Table | None:
@@ -18,7 +18,7 @@ def tightened_relations(path: Path, mission: Mission, net: TemporalNetwork) -> T
     (raises TemporalInconsistency when a set empties or no choice is consistent)."""
     if not any(rel.disjunctive for rel in mission.relations):
         return None
-    from ntgdsl.allen_network import allen_network
+    from ntgdsl.temporal.allen_network import allen_network
 
     algebra = allen_network(mission, net)
     example = algebra.consistent_choice()
@@ -27,11 +27,15 @@ def tightened_relations(path: Path, mission: Mission, net: TemporalNetwork) -> T
         table.add_column(col)
     for s in algebra.statements:
         tight = s.tightened[0] if len(s.tightened) == 1 else "{" + ", ".join(s.tightened) + "}"
-        table.add_row(f"relations[{s.index}]", escape(s.relation.statement), escape(tight),
-                      style="bold" if s.narrowed else None)
+        table.add_row(
+            f"relations[{s.index}]", escape(s.relation.statement), escape(tight), style="bold" if s.narrowed else None
+        )
     if example is not None:
-        table.caption = "a consistent choice: " + escape("; ".join(
-            f"{mission.relations[k].first} {r} {mission.relations[k].second}" for k, r in sorted(example.items())))
+        table.caption = "a consistent choice: " + escape(
+            "; ".join(
+                f"{mission.relations[k].first} {r} {mission.relations[k].second}" for k, r in sorted(example.items())
+            )
+        )
         table.caption_justify = "left"
     return table
 
@@ -40,12 +44,21 @@ def choices_caption(d: dict[str, Any]) -> str:
     """The chosen relations and the branch and bound's summary, for a plan with disjunctive relations."""
     if "choices" not in d:
         return ""
-    lines = [f"\nchose: {escape(c['first'])} [bold]{c['relation']}[/bold] {escape(c['second'])} "
-             f"(of {escape(', '.join(c['allowed']))})" for c in d["choices"]]
+    lines = [
+        f"\nchose: {escape(c['first'])} [bold]{c['relation']}[/bold] {escape(c['second'])} "
+        f"(of {escape(', '.join(c['allowed']))})"
+        for c in d["choices"]
+    ]
     b = d["branches"]
-    verdict = ("optimal among the choices: proven" if b["proven"] else
-               f"optimal among the choices: not proven (stopped by {b['stopped']})" if b["stopped"] else
-               "optimal among the choices: not proven (inexact bounds)")
-    lines.append(f"\nbranch and bound: {b['explored']} nodes, {b['solves']} SQP solves, {b['inconsistent']} rejected "
-                 f"without SQP, {b['pruned']} pruned · {verdict}")
+    verdict = (
+        "optimal among the choices: proven"
+        if b["proven"]
+        else f"optimal among the choices: not proven (stopped by {b['stopped']})"
+        if b["stopped"]
+        else "optimal among the choices: not proven (inexact bounds)"
+    )
+    lines.append(
+        f"\nbranch and bound: {b['explored']} nodes, {b['solves']} SQP solves, {b['inconsistent']} rejected "
+        f"without SQP, {b['pruned']} pruned · {verdict}"
+    )
     return "".join(lines)

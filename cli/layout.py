@@ -1,5 +1,5 @@
 """``ntg layout``: the Foxglove / Lichtblick layout, built from a log's data or fitted to a mission
-(the library: :mod:`ntgdsl.mcap_.layout`); and the layout file ``ntg solve --layout`` writes next to a log.
+(the library: :mod:`ntgdsl.io.mcap_.layout`); and the layout file ``ntg solve --layout`` writes next to a log.
 
 Exit codes: 0 written, 2 bad input (a file that is neither a mission nor a readable log, or that
 cannot be written).
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Annotated, Any
 
 import typer
 
@@ -25,7 +25,7 @@ def layout_for(source: Path | None) -> dict[str, Any]:
     NtgError
         The file is not a readable log or a valid mission (``LogFileError``, ``MissionError``).
     """
-    from ntgdsl.mcap_ import foxglove_layout, log_layout
+    from ntgdsl.io.mcap_ import foxglove_layout, log_layout
 
     if source is None:
         return foxglove_layout()
@@ -43,7 +43,7 @@ def layout_file_of(log_path: Path) -> Path:
 
 def write_layout(layout: dict[str, Any], path: Path) -> Path:
     """Write a layout as indented JSON, atomically (parent directories created)."""
-    from ntgdsl.atomic_file import atomic_file
+    from ntgdsl.io.atomic_file import atomic_file
 
     with atomic_file(path) as f:
         f.write((json.dumps(layout, indent=2) + "\n").encode("utf-8"))
@@ -56,12 +56,20 @@ def write_layout_next_to(log_path: Path) -> Path:
 
 
 def layout(
-    source: Annotated[Optional[Path], typer.Argument(help="An MCAP log (.mcap: every robot of its plan, the camera "
-                                                      "fitted to its scene) or a mission (.toml); none: the "
-                                                      "shipped layout (the paper mission).")] = None,
-    output: Annotated[Optional[Path], typer.Option("--output", "-o", help="File to write; default: print to stdout.")] = None,
-    mission_file: Annotated[Optional[Path], typer.Option("--mission", "-m", help="The same as the argument (kept for "
-                                                          "older scripts).")] = None,
+    source: Annotated[
+        Path | None,
+        typer.Argument(
+            help="An MCAP log (.mcap: every robot of its plan, the camera "
+            "fitted to its scene) or a mission (.toml); none: the "
+            "shipped layout (the paper mission)."
+        ),
+    ] = None,
+    output: Annotated[
+        Path | None, typer.Option("--output", "-o", help="File to write; default: print to stdout.")
+    ] = None,
+    mission_file: Annotated[
+        Path | None, typer.Option("--mission", "-m", help="The same as the argument (kept for older scripts).")
+    ] = None,
 ) -> None:
     """Write the Foxglove/Lichtblick layout for ntg logs (3D map, SQP plots, every robot's speed, log)."""
     if source is not None and mission_file is not None:

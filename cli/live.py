@@ -1,7 +1,8 @@
 """``--live`` of ``ntg solve`` and ``ntg simulate``: the options, the server's start and errors, waiting for a
-viewer, playing the log and lingering (the library: :mod:`ntgdsl.live`).
+viewer, playing the log and lingering (the library: :mod:`ntgdsl.io.live`).
 
-Ctrl+C stops the command and the live view cleanly (exit 130, :func:`cli.console.ctrl_c_exits` around it); a log being written is finished or not written at all, as
+Ctrl+C stops the command and the live view cleanly (exit 130, :func:`cli.console.ctrl_c_exits` around it); a log being
+written is finished or not written at all, as
 without ``--live``, and playback only starts once the log is complete.
 """
 
@@ -9,38 +10,75 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Annotated, Callable, Iterable, Iterator, Optional
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from cli.console import EXIT_BAD_INPUT, err, error
-from ntgdsl.live import DEFAULT_HOST, DEFAULT_PORT, check_speed  # standard library only: `ntg --help` stays fast
+from ntgdsl.io.live import DEFAULT_HOST, DEFAULT_PORT, check_speed  # standard library only: `ntg --help` stays fast
 
 if TYPE_CHECKING:
     from pathlib import Path
 
-    from ntgdsl.live import LiveServer
-    from ntgdsl.mcap_.messages import Channel
-    from ntgdsl.solution import Solution
-    from ntgdsl.sqp_result import Iteration
+    from ntgdsl.io.live import LiveServer
+    from ntgdsl.io.mcap_.messages import Channel
+    from ntgdsl.solution.solution import Solution
+    from ntgdsl.sqp.result import Iteration
 
-__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "check_live_options", "live_view", "play", "wait_for_viewer",
-           "waits_for_a_viewer", "with_default_port"]
+__all__ = [
+    "DEFAULT_HOST",
+    "DEFAULT_PORT",
+    "check_live_options",
+    "live_view",
+    "play",
+    "wait_for_viewer",
+    "waits_for_a_viewer",
+    "with_default_port",
+]
 CONNECT = "Foxglove or Lichtblick: Open connection → Foxglove WebSocket →"
 
-LiveOption = Annotated[Optional[int], typer.Option(
-    "--live", metavar="[PORT]", min=0, max=65535, show_default=False, rich_help_panel="Live view",
-    help=f"Stream to a live view on PORT (default {DEFAULT_PORT}; 0 picks a free one): {CONNECT} ws://127.0.0.1:PORT. "
-         "Waits for a viewer, then plays the log in real time. Needs the 'live' extra: pip install 'ntg\\[live]'.")]
-HostOption = Annotated[str, typer.Option(
-    "--host", rich_help_panel="Live view", help="Address the live view listens on; 0.0.0.0 exposes it to the network.")]
-SpeedOption = Annotated[Optional[float], typer.Option(
-    "--speed", show_default=False, rich_help_panel="Live view",
-    help="Playback speed of the live view: 1 real time (default), 10 ten times faster.")]
-LingerOption = Annotated[Optional[float], typer.Option(
-    "--linger", show_default=False, rich_help_panel="Live view",
-    help="Keep the live view up this long after playing \\[s] (default 0).")]
+LiveOption = Annotated[
+    int | None,
+    typer.Option(
+        "--live",
+        metavar="[PORT]",
+        min=0,
+        max=65535,
+        show_default=False,
+        rich_help_panel="Live view",
+        help=f"Stream to a live view on PORT (default {DEFAULT_PORT}; 0 picks a free one): "
+        f"{CONNECT} ws://127.0.0.1:PORT. "
+        "Waits for a viewer, then plays the log in real time. Needs the 'live' extra: pip install 'ntg\\[live]'.",
+    ),
+]
+HostOption = Annotated[
+    str,
+    typer.Option(
+        "--host",
+        rich_help_panel="Live view",
+        help="Address the live view listens on; 0.0.0.0 exposes it to the network.",
+    ),
+]
+SpeedOption = Annotated[
+    float | None,
+    typer.Option(
+        "--speed",
+        show_default=False,
+        rich_help_panel="Live view",
+        help="Playback speed of the live view: 1 real time (default), 10 ten times faster.",
+    ),
+]
+LingerOption = Annotated[
+    float | None,
+    typer.Option(
+        "--linger",
+        show_default=False,
+        rich_help_panel="Live view",
+        help="Keep the live view up this long after playing \\[s] (default 0).",
+    ),
+]
 
 
 def with_default_port(argv: list[str]) -> list[str]:
@@ -50,7 +88,7 @@ def with_default_port(argv: list[str]) -> list[str]:
     for i, a in enumerate(argv):
         out.append(a)
         if a == "--":
-            return out + argv[i + 1:]
+            return out + argv[i + 1 :]
         if a == "--live" and not (i + 1 < len(argv) and argv[i + 1].isdigit()):
             out.append(str(DEFAULT_PORT))
     return out
@@ -86,7 +124,7 @@ def live_view(port: int | None, host: str, channels: Iterable[Channel] = ()) -> 
         yield None
         return
     from ntgdsl.errors import LiveViewError
-    from ntgdsl.live import LiveServer
+    from ntgdsl.io.live import LiveServer
 
     try:
         server = LiveServer(host, port, channels)
@@ -107,8 +145,9 @@ def wait_for_viewer(server: LiveServer) -> None:
     server.wait_for_viewer()
 
 
-def waits_for_a_viewer(server: LiveServer,
-                       view: Callable[[Iteration, Solution], None]) -> Callable[[Iteration, Solution], None]:
+def waits_for_a_viewer(
+    server: LiveServer, view: Callable[[Iteration, Solution], None]
+) -> Callable[[Iteration, Solution], None]:
     """``view`` that first waits for a viewer, at the solve's first iteration: whatever fails before it (a bad
     mission, timing that cannot hold, a backend not installed) is reported at once, not after a viewer came."""
     waited = False
@@ -124,13 +163,17 @@ def waits_for_a_viewer(server: LiveServer,
 
 
 def play(server: LiveServer, log: Path, speed: float, linger: float, skip: Iterable[str] = ()) -> None:
-    """Play a written log on the live view at ``speed`` once a viewer is there, then keep the server up ``linger`` [s]."""
-    from ntgdsl.live import play_log
+    """Play a written log on the live view at ``speed`` once a viewer is there, then keep the server up ``linger``
+    [s]."""
+    from ntgdsl.io.live import play_log
 
     wait_for_viewer(server)
     err.print(f"live view: playing {log} at {speed:g}x", highlight=False, markup=False)
     sent = play_log(server, log, speed, skip)
-    err.print(f"live view: {sent} messages sent" + (f"; up for {linger:g} s more" if linger > 0 else ""),
-              highlight=False, markup=False)
+    err.print(
+        f"live view: {sent} messages sent" + (f"; up for {linger:g} s more" if linger > 0 else ""),
+        highlight=False,
+        markup=False,
+    )
     if linger > 0:
         time.sleep(linger)

@@ -11,7 +11,7 @@ Usage::
 
     python examples/corridor.py [OUT_DIR]
 
-writes ``before.png`` and ``after.png`` (ntg's own pages, :func:`ntgdsl.plot.plot_solution`) and
+writes ``before.png`` and ``after.png`` (ntg's own pages, :func:`ntgdsl.plot.picture.plot_solution`) and
 ``corridor.png`` (both plans' paths over the corridor) to OUT_DIR, by default a new temporary
 directory; it prints where.
 """
@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 import ntgdsl
-from ntgdsl.palette import robot_colors
-from ntgdsl.plot import plot_solution
+from ntgdsl.io.palette import robot_colors
+from ntgdsl.plot.picture import plot_solution
 from ntgdsl.verify import verify
 
 MISSION = Path(__file__).resolve().parent.parent / "missions" / "lian_murray_2003.toml"
@@ -42,8 +42,9 @@ def corridor_model(mission: ntgdsl.Mission) -> ntgdsl.Model:
     """The mission with uav3 held in the valley for the first half of its transit to c."""
     model = ntgdsl.Model(mission)
     p = model.position("uav3", "to_strike_c", TAU)  # (26, 2) [m], affine in the spline coefficients
-    model.add_constraint([p[:, 0] >= X_RANGE[0], p[:, 0] <= X_RANGE[1],
-                          p[:, 1] >= Y_RANGE[0], p[:, 1] <= Y_RANGE[1]], name="valley")
+    model.add_constraint(
+        [p[:, 0] >= X_RANGE[0], p[:, 0] <= X_RANGE[1], p[:, 1] >= Y_RANGE[0], p[:, 1] <= Y_RANGE[1]], name="valley"
+    )
     return model
 
 
@@ -57,8 +58,17 @@ def draw_paths(before: ntgdsl.Solution, after: ntgdsl.Solution, out: Path) -> Pa
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     m = after.mission
-    ax.add_patch(Rectangle((X_RANGE[0], Y_RANGE[0]), X_RANGE[1] - X_RANGE[0], Y_RANGE[1] - Y_RANGE[0],
-                           facecolor="tab:blue", alpha=0.12, edgecolor="tab:blue", label="corridor (uav3, tau <= 0.5)"))
+    ax.add_patch(
+        Rectangle(
+            (X_RANGE[0], Y_RANGE[0]),
+            X_RANGE[1] - X_RANGE[0],
+            Y_RANGE[1] - Y_RANGE[0],
+            facecolor="tab:blue",
+            alpha=0.12,
+            edgecolor="tab:blue",
+            label="corridor (uav3, tau <= 0.5)",
+        )
+    )
     for t in m.targets:
         ax.add_patch(Circle(t.position, t.radius, facecolor="tab:green", alpha=0.25, edgecolor="tab:green"))
         ax.annotate(t.name, t.position, ha="center", va="center", fontsize=10)
@@ -66,8 +76,15 @@ def draw_paths(before: ntgdsl.Solution, after: ntgdsl.Solution, out: Path) -> Pa
     for sol, style, tag in ((before, "--", "before"), (after, "-", "after")):
         t = np.linspace(0.0, sol.horizon, 800)
         for name, st in sol.sample(t).items():
-            ax.plot(st["x"], st["y"], style, color=colors[name], lw=1.2 if tag == "before" else 2.0,
-                    alpha=0.6 if tag == "before" else 1.0, label=f"{name} {tag}")
+            ax.plot(
+                st["x"],
+                st["y"],
+                style,
+                color=colors[name],
+                lw=1.2 if tag == "before" else 2.0,
+                alpha=0.6 if tag == "before" else 1.0,
+                label=f"{name} {tag}",
+            )
     seg = next(s for s in after.robots()[2].segments if s.name == "to_strike_c")
     pts = after.sample(seg.start + TAU * seg.duration)["uav3"]
     ax.plot(pts["x"], pts["y"], "o", ms=3, color="black", label="uav3 at the constrained tau")
@@ -76,8 +93,9 @@ def draw_paths(before: ntgdsl.Solution, after: ntgdsl.Solution, out: Path) -> Pa
     ax.set_ylabel("y [m]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")
-    ax.set_title(f"{m.name}: cost {before.cost:.1f} -> {after.cost:.1f}, horizon {before.horizon:.1f} -> "
-                 f"{after.horizon:.1f} s")
+    ax.set_title(
+        f"{m.name}: cost {before.cost:.1f} -> {after.cost:.1f}, horizon {before.horizon:.1f} -> {after.horizon:.1f} s"
+    )
     fig.savefig(out, dpi=130)
     return out
 
@@ -91,7 +109,10 @@ def main(argv: list[str]) -> int:
     report = verify(after)
     print(f"before: {before.status.value}, cost {before.cost:.2f}, horizon {before.horizon:.2f} s")
     print(f"after:  {after.status.value}, cost {after.cost:.2f}, horizon {after.horizon:.2f} s")
-    print(f"verify: {'OK' if report.ok else 'FAILED'}; {report['user:valley'].name}: worst {report['user:valley'].worst:+.2e} m")
+    print(
+        f"verify: {'OK' if report.ok else 'FAILED'}; "
+        f"{report['user:valley'].name}: worst {report['user:valley'].worst:+.2e} m"
+    )
     for name, sol in (("before", before), ("after", after)):
         plot_solution(sol, out / f"{name}.png")
     draw_paths(before, after, out / "corridor.png")

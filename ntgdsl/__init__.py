@@ -19,44 +19,81 @@ from typing import TYPE_CHECKING, Any
 
 _EXPORTS: dict[str, str] = {
     "BackendError": "ntgdsl.errors",
-    "DistributedSolution": "ntgdsl.distributed_result",
-    "Event": "ntgdsl.events",
+    "DistributedSolution": "ntgdsl.distributed.result",
+    "Event": "ntgdsl.mission.events",
     "EventsError": "ntgdsl.errors",
-    "Mission": "ntgdsl.mission",
+    "Mission": "ntgdsl.mission.schema",
     "MissionError": "ntgdsl.errors",
-    "Model": "ntgdsl.model",
+    "Model": "ntgdsl.model.model",
     "ModelError": "ntgdsl.errors",
     "NtgError": "ntgdsl.errors",
     "Problem": "ntgdsl.errors",
     "ReplanError": "ntgdsl.errors",
-    "ReplannedSolution": "ntgdsl.replanned",
-    "RobotState": "ntgdsl.start_state",
-    "Simulation": "ntgdsl.simulate",
-    "Solution": "ntgdsl.solution",
-    "SplineBasis": "ntgdsl.bspline",
-    "Sqp": "ntgdsl.sqp",
-    "SqpResult": "ntgdsl.sqp_result",
-    "Status": "ntgdsl.sqp_result",
+    "ReplannedSolution": "ntgdsl.replanning.replanned",
+    "RobotState": "ntgdsl.replanning.start_state",
+    "Simulation": "ntgdsl.replanning.simulation",
+    "Solution": "ntgdsl.solution.solution",
+    "SplineBasis": "ntgdsl.transcription.bspline",
+    "Sqp": "ntgdsl.sqp.trust_region",
+    "SqpResult": "ntgdsl.sqp.result",
+    "Status": "ntgdsl.sqp.result",
     "TemporalInconsistency": "ntgdsl.errors",
-    "TemporalNetwork": "ntgdsl.temporal",
-    "Transcription": "ntgdsl.transcription",
+    "TemporalNetwork": "ntgdsl.temporal.network",
+    "Transcription": "ntgdsl.transcription.transcription",
     "UnknownBackend": "ntgdsl.errors",
-    "available_backends": "ntgdsl.backends",
-    "check_temporal": "ntgdsl.temporal",
-    "load_mission": "ntgdsl.mission",
-    "load_events": "ntgdsl.events",
-    "loads_mission": "ntgdsl.mission",
-    "make_backend": "ntgdsl.backends",
-    "replan": "ntgdsl.replan",
-    "simulate": "ntgdsl.simulate",
+    "available_backends": "ntgdsl.sqp.backends",
+    "check_temporal": "ntgdsl.temporal.network",
+    "load_mission": "ntgdsl.mission.loading",
+    "load_events": "ntgdsl.mission.events",
+    "loads_mission": "ntgdsl.mission.loading",
+    "make_backend": "ntgdsl.sqp.backends",
+    "replan": "ntgdsl.replanning.replan",
+    "simulate": "ntgdsl.replanning.simulate",
     "solve": "ntgdsl.solve",
-    "solve_distributed": "ntgdsl.distributed",
-    "transcribe": "ntgdsl.transcription",
-    "validate_mission": "ntgdsl.mission",
+    "solve_distributed": "ntgdsl.distributed.planner",
+    "transcribe": "ntgdsl.transcription.transcription",
+    "validate_mission": "ntgdsl.mission.checks",
 }
 """Exported name -> the module that defines it."""
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "BackendError",
+    "DistributedSolution",
+    "Event",
+    "EventsError",
+    "Mission",
+    "MissionError",
+    "Model",
+    "ModelError",
+    "NtgError",
+    "Problem",
+    "ReplanError",
+    "ReplannedSolution",
+    "RobotState",
+    "Simulation",
+    "Solution",
+    "SplineBasis",
+    "Sqp",
+    "SqpResult",
+    "Status",
+    "TemporalInconsistency",
+    "TemporalNetwork",
+    "Transcription",
+    "UnknownBackend",
+    "available_backends",
+    "check_temporal",
+    "load_events",
+    "load_mission",
+    "loads_mission",
+    "make_backend",
+    "replan",
+    "simulate",
+    "solve",
+    "solve_distributed",
+    "transcribe",
+    "validate_mission",
+]
+"""The public names, the keys of ``_EXPORTS`` (a test holds the two equal)."""
 
 
 class _Package(types.ModuleType):
@@ -82,22 +119,34 @@ class _Package(types.ModuleType):
 sys.modules[__name__].__class__ = _Package
 
 if TYPE_CHECKING:
-    from ntgdsl.backends import available_backends, make_backend
-    from ntgdsl.bspline import SplineBasis
-    from ntgdsl.distributed import solve_distributed
-    from ntgdsl.distributed_result import DistributedSolution
-    from ntgdsl.errors import (BackendError, EventsError, MissionError, ModelError, NtgError, Problem, ReplanError,
-                               TemporalInconsistency, UnknownBackend)
-    from ntgdsl.events import Event, load_events
-    from ntgdsl.replan import replan
-    from ntgdsl.replanned import ReplannedSolution
-    from ntgdsl.simulate import Simulation, simulate
-    from ntgdsl.start_state import RobotState
-    from ntgdsl.model import Model
-    from ntgdsl.mission import Mission, load_mission, loads_mission, validate_mission
-    from ntgdsl.solution import Solution
+    from ntgdsl.distributed.planner import solve_distributed
+    from ntgdsl.distributed.result import DistributedSolution
+    from ntgdsl.errors import (
+        BackendError,
+        EventsError,
+        MissionError,
+        ModelError,
+        NtgError,
+        Problem,
+        ReplanError,
+        TemporalInconsistency,
+        UnknownBackend,
+    )
+    from ntgdsl.mission.checks import validate_mission
+    from ntgdsl.mission.events import Event, load_events
+    from ntgdsl.mission.loading import load_mission, loads_mission
+    from ntgdsl.mission.schema import Mission
+    from ntgdsl.model.model import Model
+    from ntgdsl.replanning.replan import replan
+    from ntgdsl.replanning.replanned import ReplannedSolution
+    from ntgdsl.replanning.simulate import simulate
+    from ntgdsl.replanning.simulation import Simulation
+    from ntgdsl.replanning.start_state import RobotState
+    from ntgdsl.solution.solution import Solution
     from ntgdsl.solve import solve
-    from ntgdsl.sqp import Sqp
-    from ntgdsl.sqp_result import SqpResult, Status
-    from ntgdsl.temporal import TemporalNetwork, check_temporal
-    from ntgdsl.transcription import Transcription, transcribe
+    from ntgdsl.sqp.backends import available_backends, make_backend
+    from ntgdsl.sqp.result import SqpResult, Status
+    from ntgdsl.sqp.trust_region import Sqp
+    from ntgdsl.temporal.network import TemporalNetwork, check_temporal
+    from ntgdsl.transcription.bspline import SplineBasis
+    from ntgdsl.transcription.transcription import Transcription, transcribe

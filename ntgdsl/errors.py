@@ -67,9 +67,7 @@ class TemporalInconsistency(NtgError, ValueError):
     def __init__(self, source: str, cycle: list[str]) -> None:
         self.source = source
         self.cycle = list(cycle)
-        super().__init__(
-            f"{source}: inconsistent timing, these statements cannot all hold: " + "; ".join(self.cycle)
-        )
+        super().__init__(f"{source}: inconsistent timing, these statements cannot all hold: " + "; ".join(self.cycle))
 
 
 class EventsError(MissionError):
@@ -89,7 +87,7 @@ class ExportError(NtgError, ValueError):
 
 
 class ReplanError(NtgError, ValueError):
-    """A re-solve (:func:`ntgdsl.replan.replan`) was asked for what it cannot do: a new mission that differs
+    """A re-solve (:func:`ntgdsl.replanning.replan.replan`) was asked for what it cannot do: a new mission that differs
     from the old one in more than zones, targets, activity windows and durations and removed robots (the
     message names what changed), a time that is not a finite number >= 0, a state of an unknown robot, a plan
     with terms added in Python."""
@@ -109,7 +107,7 @@ class BatchError(NtgError):
 
 
 class ModelError(NtgError, ValueError):
-    """A name or a term given to the Python modeling API (:class:`ntgdsl.model.Model`) cannot be used:
+    """A name or a term given to the Python modeling API (:class:`ntgdsl.model.model.Model`) cannot be used:
     an unknown robot or segment (the valid ones are listed), or a CVXPY term that is not affine or
     convex quadratic in the model's expressions (the message says why)."""
 
@@ -120,7 +118,7 @@ class NoChoiceSolved(NtgError):
 
 
 class LiveViewError(NtgError):
-    """The live view (:class:`ntgdsl.live.LiveServer`) cannot start: ``foxglove-sdk`` is not installed (the
+    """The live view (:class:`ntgdsl.io.live.LiveServer`) cannot start: ``foxglove-sdk`` is not installed (the
     ``live`` extra of ntg), or the server cannot listen where asked (:class:`PortInUse`, a bad host)."""
 
 
@@ -129,5 +127,7 @@ class PortInUse(LiveViewError):
 
     def __init__(self, host: str, port: int) -> None:
         self.host, self.port = host, port
-        super().__init__(f"port {port} on {host} is in use by another program (an `ntg --live` still running?); "
-                         f"choose another, e.g. --live {port + 1 if port < 65535 else 8766}")
+        super().__init__(
+            f"port {port} on {host} is in use by another program (an `ntg --live` still running?); "
+            f"choose another, e.g. --live {port + 1 if port < 65535 else 8766}"
+        )

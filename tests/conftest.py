@@ -11,8 +11,9 @@ import datetime as dt
 import json
 import math
 import re
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import pytest
 from hypothesis import settings
@@ -153,7 +154,7 @@ def dask_cluster():
     """A ``distributed.LocalCluster`` of two single-thread worker processes on 127.0.0.1 (allowed_failures 0:
     a task whose worker dies comes back at once), shared by the tests that need one; skipped without Dask."""
     pytest.importorskip("distributed", reason="dask[distributed] not installed (pip install 'ntg[cluster]')")
-    from ntgdsl.dask_ import local_cluster
+    from ntgdsl.batch.dask_ import local_cluster
 
     cluster = local_cluster(2)
     yield cluster

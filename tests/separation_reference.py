@@ -1,4 +1,4 @@
-"""The separation rows' definition, written out independently of :mod:`ntgdsl.terms.separation`.
+"""The separation rows' definition, written out independently of :mod:`ntgdsl.transcription.terms.separation`.
 
 Shared by the tests that check the term's values by hand and by the SLSQP reference NLP. For a pair
 of robots the *primary* p is the one with the longer schedule at the reference durations; p is

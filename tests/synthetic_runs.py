@@ -11,16 +11,41 @@ LIMIT = 10.0  # [s]
 
 def ok(mission: str, backend: str, wall: float, cost: float, repeat: int = 1) -> Run:
     """A successful synthetic run."""
-    return Run(mission, f"{mission}.toml", backend, repeat, "converged", success=True, converged=True, verified=True,
-               wall_time=wall, sqp_time=0.9 * wall, build_time=0.3 * wall, qp_time=0.5 * wall, sqp_iterations=10,
-               qp_iterations=100, cost=cost, sqp_violation=0.0, max_violation=0.0)
+    return Run(
+        mission,
+        f"{mission}.toml",
+        backend,
+        repeat,
+        "converged",
+        success=True,
+        converged=True,
+        verified=True,
+        wall_time=wall,
+        sqp_time=0.9 * wall,
+        build_time=0.3 * wall,
+        qp_time=0.5 * wall,
+        sqp_iterations=10,
+        qp_iterations=100,
+        cost=cost,
+        sqp_violation=0.0,
+        max_violation=0.0,
+    )
 
 
-def bad(mission: str, backend: str, status: str, wall: float = math.nan, cost: float = math.nan,
-        repeat: int = 1) -> Run:
+def bad(
+    mission: str, backend: str, status: str, wall: float = math.nan, cost: float = math.nan, repeat: int = 1
+) -> Run:
     """A failed synthetic run."""
-    return Run(mission, f"{mission}.toml", backend, repeat, status, wall_time=wall, cost=cost,
-               max_violation=0.5 if math.isfinite(cost) else math.nan)
+    return Run(
+        mission,
+        f"{mission}.toml",
+        backend,
+        repeat,
+        status,
+        wall_time=wall,
+        cost=cost,
+        max_violation=0.5 if math.isfinite(cost) else math.nan,
+    )
 
 
 def synthetic() -> list[Run]:

@@ -1,12 +1,13 @@
-"""The house: no module of ntgdsl/ or cli/ over 500 lines, no import cycle among the project's modules.
+"""The house: the pipeline's stages import one way, no import cycle, no module over 500 lines, no function over 80.
 
-Imports are read with :mod:`ast` from every module, including those inside functions and methods
-(lazy imports still tie two modules together); imports under ``if TYPE_CHECKING:`` are left out,
-since they never run. ``from a.b import c`` counts as importing ``a.b.c`` when that is a module,
-else ``a.b``. Known offenders are listed below, each with the reason; the tests fail on any other
-offender, and on an entry that no longer offends (remove it then).
+Imports are read with :mod:`ast` from every module of ``ntgdsl/`` and ``cli/``: at module level, inside
+functions and methods (a lazy import still ties two modules together) and under ``if TYPE_CHECKING:`` (a type
+that only a checker sees is still a dependency). ``from a.b import c`` counts as importing ``a.b.c`` when that is
+a module, else ``a.b``; importing ``a.b.c`` also runs the packages ``a`` and ``a.b`` (their ``__init__``), so it
+counts as importing them too, unless the importer lies inside them (a package is always set up before its
+modules).
 
-``python tests/test_layering.py`` prints module sizes over the limit, the cycles and the graph.
+``python tests/test_layering.py`` prints the stages, the sizes over the limits and the cycles.
 """
 
 from __future__ import annotations
@@ -18,12 +19,33 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 PACKAGES = ("ntgdsl", "cli")
 MAX_LINES = 500
+MAX_FUNCTION_LINES = 80
+MAX_TOP_ENTRIES = 16
 
-ALLOWED_LARGE: dict[str, str] = {}
-"""Modules allowed over :data:`MAX_LINES`, and why."""
+STAGES: tuple[tuple[str, ...], ...] = (
+    ("ntgdsl.errors",),
+    ("ntgdsl.batch",),
+    ("ntgdsl.sqp",),
+    ("ntgdsl.mission",),
+    ("ntgdsl.temporal",),
+    ("ntgdsl.transcription",),
+    ("ntgdsl.solution",),
+    ("ntgdsl.verify",),
+    ("ntgdsl.distributed",),
+    ("ntgdsl.solve",),
+    ("ntgdsl.replanning",),
+    ("ntgdsl.model",),
+    ("ntgdsl.io",),
+    ("ntgdsl.plot",),
+    ("ntgdsl.report",),
+    ("ntgdsl", "cli"),
+)
+"""The pipeline, from the bottom up: a module may import its own stage's modules and earlier stages' only.
 
-ALLOWED_CYCLES: dict[frozenset[str], str] = {}
-"""Strongly connected components allowed in the import graph (exactly these modules), and why."""
+Two stages know nothing of missions and sit at the bottom: ``ntgdsl.batch`` (running tasks in processes or on a
+cluster), which distributed planning and the reports both use, and ``ntgdsl.sqp`` (the trust-region SQP on its
+small problem interface, and the QP backends), which a mission's transcription states its NLP for. The package's
+face (``ntgdsl/__init__.py``) and the command line sit on top."""
 
 
 def module_files() -> dict[str, Path]:
@@ -38,28 +60,9 @@ def module_files() -> dict[str, Path]:
     return out
 
 
-def _is_type_checking(test: ast.expr) -> bool:
-    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
-
-
 def _imports(tree: ast.AST) -> list[ast.Import | ast.ImportFrom]:
-    """Every import statement that can run: at module level, in functions and classes; not under TYPE_CHECKING."""
-    found: list[ast.Import | ast.ImportFrom] = []
-
-    def visit(node: ast.AST) -> None:
-        if isinstance(node, (ast.Import, ast.ImportFrom)):
-            found.append(node)
-            return
-        if isinstance(node, ast.If) and _is_type_checking(node.test):
-            for child in node.orelse:
-                visit(child)
-            return
-        for child in ast.iter_child_nodes(node):
-            visit(child)
-
-    visit(tree)
-    return found
+    """Every import statement: at module level, in functions and classes, under ``TYPE_CHECKING`` too."""
+    return [node for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))]
 
 
 def _resolve(name: str, modules: set[str]) -> str | None:
@@ -72,8 +75,19 @@ def _resolve(name: str, modules: set[str]) -> str | None:
     return None
 
 
+def _with_packages(target: str, importer: str, modules: set[str]) -> set[str]:
+    """``target`` and the packages that importing it runs, less those that contain ``importer``."""
+    parts = target.split(".")
+    out = {target}
+    for k in range(1, len(parts)):
+        pkg = ".".join(parts[:k])
+        if pkg in modules and not (importer == pkg or importer.startswith(pkg + ".")):
+            out.add(pkg)
+    return out
+
+
 def import_graph() -> dict[str, set[str]]:
-    """Module -> the project modules it imports (anywhere in its code)."""
+    """Module -> the project modules it imports (anywhere in its code), with the packages that runs."""
     files = module_files()
     modules = set(files)
     graph: dict[str, set[str]] = {m: set() for m in files}
@@ -91,14 +105,37 @@ def import_graph() -> dict[str, set[str]]:
                 targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
             for t in targets:
                 r = _resolve(t, modules)
-                if r is not None and r != mod:
-                    graph[mod].add(r)
+                if r is not None:
+                    graph[mod] |= _with_packages(r, mod, modules) - {mod}
     return graph
 
 
 def line_counts() -> dict[str, int]:
     """Module -> number of lines."""
     return {m: len(p.read_text(encoding="utf-8").splitlines()) for m, p in module_files().items()}
+
+
+def long_functions(limit: int = MAX_FUNCTION_LINES) -> dict[str, int]:
+    """``module:function`` -> its lines (decorators, docstring and body), for every function over ``limit``."""
+    out = {}
+    for mod, path in module_files().items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+                n = (node.end_lineno or node.lineno) - first + 1
+                if n > limit:
+                    out[f"{mod}:{node.name} (line {node.lineno})"] = n
+    return out
+
+
+def stage_of(module: str) -> int:
+    """The index in :data:`STAGES` of the stage a module belongs to (the longest matching prefix)."""
+    best, where = -1, -1
+    for i, stage in enumerate(STAGES):
+        for prefix in stage:
+            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > best:
+                best, where = len(prefix), i
+    return where
 
 
 def cycles(graph: dict[str, set[str]]) -> list[frozenset[str]]:
@@ -143,79 +180,108 @@ def _cycle_text(comp: frozenset[str], graph: dict[str, set[str]]) -> str:
     return "{" + ", ".join(sorted(comp)) + "}: " + "; ".join(edges)
 
 
+def backward_imports(graph: dict[str, set[str]]) -> list[str]:
+    """``a -> b`` for every import of a later stage's module ``b`` by ``a``."""
+    return sorted(f"{a} -> {b}" for a in graph for b in graph[a] if stage_of(b) > stage_of(a))
+
+
 # --------------------------------------------------------------------------- tests
 
 
-def test_the_scan_sees_imports_inside_functions():
-    """transcribe() imports build_terms inside the function: the graph has that edge, and none from TYPE_CHECKING."""
+def test_the_scan_sees_lazy_and_type_checking_imports_and_the_packages_they_run():
+    """A function-level import, one under TYPE_CHECKING and the packages an import runs are all edges."""
+    tree = ast.parse("def f():\n    import a.b\nif TYPE_CHECKING:\n    from c import d\n")
+    assert {n.lineno for n in _imports(tree)} == {2, 4}
+    modules = {"ntgdsl", "ntgdsl.x", "ntgdsl.x.y", "ntgdsl.z"}
+    assert _with_packages("ntgdsl.x.y", "ntgdsl.z", modules) == {"ntgdsl.x", "ntgdsl.x.y"}
+    assert _with_packages("ntgdsl.x.y", "cli.main", modules) == {"ntgdsl", "ntgdsl.x", "ntgdsl.x.y"}
+    assert _with_packages("ntgdsl.x.y", "ntgdsl.x.w", modules) == {"ntgdsl.x.y"}
     graph = import_graph()
-    assert "ntgdsl.terms" in graph["ntgdsl.transcription"]
-    assert "ntgdsl.transcription" not in graph["ntgdsl.terms.base"]  # only under TYPE_CHECKING there
+    assert "ntgdsl.errors" in graph["ntgdsl.mission.checks"]
     assert {"ntgdsl", "cli.main", "cli.compare"} <= set(graph)
 
 
-def test_no_module_over_500_lines():
-    """Every module of ntgdsl/ and cli/ has at most 500 lines, except the listed ones."""
-    counts = line_counts()
-    over = {m: n for m, n in counts.items() if n > MAX_LINES and m not in ALLOWED_LARGE}
-    assert not over, f"modules over {MAX_LINES} lines (split them by concept): {over}"
+def test_every_module_has_a_stage():
+    """Every module of ntgdsl/ and cli/ belongs to one stage of the pipeline."""
+    assert not [m for m in module_files() if stage_of(m) < 0]
+
+
+def test_stages_import_only_earlier_stages():
+    """No module imports a module of a later stage of the pipeline (mission -> ... -> report -> cli)."""
+    bad = backward_imports(import_graph())
+    assert not bad, "imports against the pipeline:\n" + "\n".join(bad)
 
 
 def test_no_import_cycle():
-    """No import cycle among the project's modules, counting imports inside functions, except the listed ones."""
+    """No import cycle among the project's modules, counting lazy and TYPE_CHECKING imports and packages run."""
     graph = import_graph()
     found = cycles(graph)
-    new = [c for c in found if c not in ALLOWED_CYCLES]
-    assert not new, "import cycles (strongly connected components):\n" + "\n".join(_cycle_text(c, graph) for c in new)
+    assert not found, "import cycles (strongly connected components):\n" + "\n".join(
+        _cycle_text(c, graph) for c in found
+    )
 
 
-def test_terms_do_not_import_models():
-    """No constraint term imports a dynamics model: each model passes its terms the bounds they impose.
+def test_no_module_over_500_lines():
+    """Every module of ntgdsl/ and cli/ has at most 500 lines."""
+    over = {m: n for m, n in line_counts().items() if n > MAX_LINES}
+    assert not over, f"modules over {MAX_LINES} lines (split them by concept): {over}"
 
-    The package's ``__init__`` (:func:`ntgdsl.terms.build_terms`, all the terms of a mission) asks each
-    robot's model for its terms, so it sits above ``ntgdsl.dynamics``; the term modules sit below it.
-    """
+
+def test_no_function_over_80_lines():
+    """Every function of ntgdsl/ and cli/ has at most 80 lines, docstring included."""
+    over = long_functions()
+    assert not over, f"functions over {MAX_FUNCTION_LINES} lines: {over}"
+
+
+def test_the_top_of_the_package_is_short():
+    """The top of ntgdsl/ holds at most 16 modules and subpackages (``__init__.py`` and ``py.typed`` aside)."""
+    top = [
+        p.name
+        for p in (REPO / "ntgdsl").iterdir()
+        if (p.suffix == ".py" and p.name != "__init__.py") or (p / "__init__.py").exists()
+    ]
+    assert len(top) <= MAX_TOP_ENTRIES, sorted(top)
+
+
+def test_terms_do_not_import_models_and_models_do_not_import_terms():
+    """Constraint terms and dynamics models are apart: models declare their bounds as data, the terms' package
+    (:func:`ntgdsl.transcription.terms.build_terms`) reads them."""
     graph = import_graph()
-    models = {m for m in graph if m == "ntgdsl.dynamics" or m.startswith("ntgdsl.dynamics.")}
-    bad = {m: sorted(graph[m] & models) for m in graph if m.startswith("ntgdsl.terms.") and graph[m] & models}
-    assert not bad, f"terms importing models (pass the data from the model's terms() instead): {bad}"
+    models = {m for m in graph if m.startswith("ntgdsl.transcription.dynamics")}
+    terms = {m for m in graph if m.startswith("ntgdsl.transcription.terms")}
+    assert not {m: graph[m] & terms for m in models if graph[m] & terms}
 
 
-def test_the_mission_layer_needs_no_model():
-    """The mission's schema, checks and loading reach no dynamics model (the schema declares each model's
-    keys), and the schema imports nothing of the project but its TOML writer (``Mission.to_toml``), which
-    imports nothing of the project either."""
+def test_the_sqp_needs_no_mission():
+    """The SQP loop, its QP model and its backends reach nothing of the mission or its transcription: they work
+    on the small problem interface of :mod:`ntgdsl.sqp.problem`."""
     graph = import_graph()
-    assert graph["ntgdsl.mission_schema"] <= {"ntgdsl.mission_toml", "ntgdsl.mission_base", "ntgdsl.mission_settings"}
-    assert graph["ntgdsl.mission_settings"] <= {"ntgdsl.mission_base"}
-    assert not graph["ntgdsl.mission_toml"] and not graph["ntgdsl.mission_base"]
-    reached, todo = set(), ["ntgdsl.mission"]
+    reached, todo = set(), [m for m in graph if m.startswith("ntgdsl.sqp")]
     while todo:
         for m in graph[todo.pop()] - reached:
             reached.add(m)
             todo.append(m)
-    assert {"ntgdsl.mission_schema", "ntgdsl.mission_checks", "ntgdsl.mission_loading"} <= reached
-    assert not {m for m in reached if m.startswith("ntgdsl.dynamics")}, sorted(reached)
-
-
-def test_allow_lists_are_current():
-    """Every listed exception still offends: once fixed, its entry must go (so the lists only shrink)."""
-    counts = line_counts()
-    assert not [m for m in ALLOWED_LARGE if counts.get(m, 0) <= MAX_LINES], "remove from ALLOWED_LARGE"
-    found = set(cycles(import_graph()))
-    assert not [c for c in ALLOWED_CYCLES if c not in found], "remove from ALLOWED_CYCLES"
+    assert not {m for m in reached if m.startswith(("ntgdsl.mission", "ntgdsl.transcription", "ntgdsl.temporal"))}
 
 
 if __name__ == "__main__":
     g = import_graph()
     n = line_counts()
+    for i, stage in enumerate(STAGES):
+        print(f"stage {i}: {', '.join(stage)}")
     print(f"modules over {MAX_LINES} lines:")
     for m, k in sorted(n.items(), key=lambda x: -x[1]):
         if k > MAX_LINES:
-            print(f"  {m}: {k}" + ("  (allowed: " + ALLOWED_LARGE[m] + ")" if m in ALLOWED_LARGE else ""))
+            print(f"  {m}: {k}")
+    print(f"functions over {MAX_FUNCTION_LINES} lines:")
+    for f, k in sorted(long_functions().items(), key=lambda x: -x[1]):
+        print(f"  {f}: {k}")
+    print("imports against the pipeline:")
+    for line in backward_imports(g):
+        print("  " + line)
     print("import cycles:")
     for c in cycles(g):
-        print("  " + _cycle_text(c, g) + ("  (allowed)" if c in ALLOWED_CYCLES else ""))
+        print("  " + _cycle_text(c, g))
     if "-v" in sys.argv:
         for m in sorted(g):
             print(f"{m} ({n[m]} lines) -> {', '.join(sorted(g[m]))}")

@@ -8,12 +8,13 @@ import io
 import json
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
-from ntgdsl.atomic_file import atomic_file
-from ntgdsl.json_safe import json_safe
+from ntgdsl.io.atomic_file import atomic_file
+from ntgdsl.io.json_safe import json_safe
 from ntgdsl.report.figures import plot_convergence, plot_runtime
 from ntgdsl.report.markdown_text import markdown
 from ntgdsl.report.metrics import QPBENCHMARK_SHIFT_S, SHIFT_MS, Summary, summarise
@@ -36,8 +37,12 @@ def csv_text(runs: Sequence[Run]) -> str:
     w.writeheader()
     for r in runs:
         row = r.row()
-        w.writerow({k: ("" if isinstance(v, float) and not math.isfinite(v) else
-                        ("" if v is None else v)) for k, v in row.items()})
+        w.writerow(
+            {
+                k: ("" if isinstance(v, float) and not math.isfinite(v) else ("" if v is None else v))
+                for k, v in row.items()
+            }
+        )
     return buf.getvalue()
 
 
@@ -63,8 +68,13 @@ class ReportFiles:
     figures: list[Path]
 
 
-def write_report(runs: Sequence[Run], directory: Path, settings: dict[str, Any],
-                 missions: Sequence[Mission] = (), env: dict[str, Any] | None = None) -> tuple[ReportFiles, Summary]:
+def write_report(
+    runs: Sequence[Run],
+    directory: Path,
+    settings: dict[str, Any],
+    missions: Sequence[Mission] = (),
+    env: dict[str, Any] | None = None,
+) -> tuple[ReportFiles, Summary]:
     """Write report.md, results.csv, results.json and the figures into ``directory``.
 
     Parameters
@@ -85,14 +95,25 @@ def write_report(runs: Sequence[Run], directory: Path, settings: dict[str, Any],
     directory.mkdir(parents=True, exist_ok=True)
     summary = summarise(runs, settings.get("time_limit"))
     labels = mission_labels(list(missions)) if missions else []
-    by_label = dict(zip(labels, missions))
+    by_label = dict(zip(labels, missions, strict=True))
     solver_settings = {
-        lab: (f"qp_tolerance {m.solver.qp_tolerance if m.solver.qp_tolerance is not None else 'backend default'}, tolerance {m.solver.tolerance:g}, feasibility_tolerance "
-              f"{m.solver_scales.feasibility_tolerance:g} m, max_iterations {m.solver.max_iterations}")
-        for lab, m in by_label.items()}
-    meta = {"environment": env if env is not None else environment(), "settings": dict(settings), "solver_settings": solver_settings,
-            "definitions": {"shift_ms": SHIFT_MS, "qpbenchmark_shift_s": QPBENCHMARK_SHIFT_S,
-                            "success": "converged and verify ok and wall_time <= time_limit"}}
+        lab: (
+            f"qp_tolerance {m.solver.qp_tolerance if m.solver.qp_tolerance is not None else 'backend default'}, "
+            f"tolerance {m.solver.tolerance:g}, feasibility_tolerance "
+            f"{m.solver_scales.feasibility_tolerance:g} m, max_iterations {m.solver.max_iterations}"
+        )
+        for lab, m in by_label.items()
+    }
+    meta = {
+        "environment": env if env is not None else environment(),
+        "settings": dict(settings),
+        "solver_settings": solver_settings,
+        "definitions": {
+            "shift_ms": SHIFT_MS,
+            "qpbenchmark_shift_s": QPBENCHMARK_SHIFT_S,
+            "success": "converged and verify ok and wall_time <= time_limit",
+        },
+    }
     figures: dict[str, str] = {}
     paths: list[Path] = []
     import matplotlib

@@ -24,8 +24,8 @@ from __future__ import annotations
 import math
 import statistics
 from collections import Counter
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
 from ntgdsl.report.run import Run
 
@@ -205,28 +205,43 @@ def summarise(runs: Sequence[Run], time_limit: float | None, shift_ms: float = S
             solved = [r for r in timed if math.isfinite(r.sqp_time)]
             cost = _median(r.cost for r in rs)
             viol = [r.max_violation for r in rs if math.isfinite(r.max_violation)]
-            cells.append(Cell(
-                mission=m, source=rs[0].source, backend=b, runs=rs, status=_cell_status(rs),
-                successes=sum(r.success for r in rs),
-                wall_median=_median(walls), wall_min=min(walls, default=math.nan), wall_max=max(walls, default=math.nan),
-                wall_q1=q1, wall_q3=q3,
-                build=_median(r.build_time for r in solved), qp=_median(r.qp_time for r in solved),
-                rest=_median(r.rest_time for r in solved), pre=_median(r.pre_time for r in solved),
-                sqp_iterations=_median(r.sqp_iterations for r in solved),
-                qp_iterations=_median(r.qp_iterations for r in solved),
-                cost=cost, gap=relative_gap(cost, best_cost[m]),
-                max_violation=max(viol) if viol else math.nan,
-                runtime=float(statistics.median([r.wall_time if r.success else penalty for r in rs])),
-            ))
+            cells.append(
+                Cell(
+                    mission=m,
+                    source=rs[0].source,
+                    backend=b,
+                    runs=rs,
+                    status=_cell_status(rs),
+                    successes=sum(r.success for r in rs),
+                    wall_median=_median(walls),
+                    wall_min=min(walls, default=math.nan),
+                    wall_max=max(walls, default=math.nan),
+                    wall_q1=q1,
+                    wall_q3=q3,
+                    build=_median(r.build_time for r in solved),
+                    qp=_median(r.qp_time for r in solved),
+                    rest=_median(r.rest_time for r in solved),
+                    pre=_median(r.pre_time for r in solved),
+                    sqp_iterations=_median(r.sqp_iterations for r in solved),
+                    qp_iterations=_median(r.qp_iterations for r in solved),
+                    cost=cost,
+                    gap=relative_gap(cost, best_cost[m]),
+                    max_violation=max(viol) if viol else math.nan,
+                    runtime=float(statistics.median([r.wall_time if r.success else penalty for r in rs])),
+                )
+            )
     sgm = {b: shifted_geometric_mean([c.runtime * 1e3 for c in cells if c.backend == b], shift_ms) for b in backends}
-    sgm_s = {b: shifted_geometric_mean([c.runtime for c in cells if c.backend == b], QPBENCHMARK_SHIFT_S)
-             for b in backends}
+    sgm_s = {
+        b: shifted_geometric_mean([c.runtime for c in cells if c.backend == b], QPBENCHMARK_SHIFT_S) for b in backends
+    }
     norm, norm_s = normalised_by_best(sgm), normalised_by_best(sgm_s)
     summaries = []
     for b in backends:
         rs = [r for r in runs if r.backend == b]
         bc = [c for c in cells if c.backend == b]
-        summaries.append(BackendSummary(b, len(rs), sum(r.success for r in rs), len(bc), sum(c.success for c in bc),
-                                        sgm[b], norm[b], norm_s[b]))
+        summaries.append(
+            BackendSummary(
+                b, len(rs), sum(r.success for r in rs), len(bc), sum(c.success for c in bc), sgm[b], norm[b], norm_s[b]
+            )
+        )
     return Summary(cells, summaries, best_cost, time_limit)
-

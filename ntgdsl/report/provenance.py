@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import os
 import platform
+from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 
 def cpu_model() -> str:
@@ -22,8 +23,7 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine() or "unknown"
 
 
-PACKAGES = ("ntg", "numpy", "scipy", "osqp", "piqp", "qpsolvers", "clarabel", "cvxpy", "highspy", "scs",
-            "matplotlib")
+PACKAGES = ("ntg", "numpy", "scipy", "osqp", "piqp", "qpsolvers", "clarabel", "cvxpy", "highspy", "scs", "matplotlib")
 """Packages whose versions the report lists (those installed)."""
 
 
@@ -46,12 +46,17 @@ def source_revision() -> str:
 
     root = Path(__file__).resolve().parent.parent.parent
     try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, timeout=5)
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5
+        )
         if head.returncode != 0:
             return ""
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return ""
     return f"git {head.stdout.strip()}" + (" + local changes" if dirty else "")
@@ -69,4 +74,3 @@ def environment() -> dict[str, Any]:
         "python_implementation": platform.python_implementation(),
         "packages": package_versions(),
     }
-

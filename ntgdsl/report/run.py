@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from ntgdsl.mission import Mission
@@ -68,7 +69,7 @@ class Run:
         Distributed mode: the coordinator's rounds and the messages exchanged with the modules (0 otherwise).
     history
         Per SQP iteration: ``k, cost, violation, merit, penalty, trust_radius, accepted, stopped, qp_status,
-        qp_iterations, qp_time, build_time, rows`` (see :class:`ntgdsl.sqp_result.Iteration`).
+        qp_iterations, qp_time, build_time, rows`` (see :class:`ntgdsl.sqp.result.Iteration`).
     """
 
     mission: str

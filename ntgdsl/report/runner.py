@@ -1,5 +1,5 @@
 """Solving for the comparison: one run (:func:`run_once`) and every (mission, backend, repeat)
-(:func:`run_comparison`), run by :func:`ntgdsl.batch.run_tasks`: in this process, or in worker processes
+(:func:`run_comparison`), run by :func:`ntgdsl.batch.tasks.run_tasks`: in this process, or in worker processes
 killed when a solve overruns its limit by far, or on a Dask cluster.
 
 :func:`run_once` never raises for a backend's sake: an unknown backend, an exception or a time-out
@@ -12,16 +12,21 @@ from __future__ import annotations
 import logging
 import time
 import traceback
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
-from ntgdsl.batch import TaskStatus
+from ntgdsl.batch.executors import make_executor
+from ntgdsl.batch.tasks import Executor, Outcome, Task, TaskStatus, run_tasks
+from ntgdsl.errors import UnknownBackend
 from ntgdsl.report.formatting import first_line
 from ntgdsl.report.run import CRASHED, TIME_LIMIT, UNKNOWN_BACKEND, Run, mission_labels, plain
+from ntgdsl.solve import solve
+from ntgdsl.sqp.result import Status
+from ntgdsl.verify import verify
 
 if TYPE_CHECKING:
-    from ntgdsl.batch import Executor, Outcome
     from ntgdsl.mission import Mission
 
 log = logging.getLogger(__name__)
@@ -41,12 +46,22 @@ def prime_backend(backend: str) -> None:
     if family == "qpsolvers" and solver:
         mods.append(solver if solver != "highs" else "highspy")
     if family == "cvxpy":
-        mods.append({"": "clarabel", "CLARABEL": "clarabel", "OSQP": "osqp", "PIQP": "piqp", "SCS": "scs",
-                     "HIGHS": "highspy"}.get(solver, ""))
+        mods.append(
+            {
+                "": "clarabel",
+                "CLARABEL": "clarabel",
+                "OSQP": "osqp",
+                "PIQP": "piqp",
+                "SCS": "scs",
+                "HIGHS": "highspy",
+            }.get(solver, "")
+        )
     for m in filter(None, mods):
         try:
             importlib.import_module(m)
-        except Exception:  # noqa: BLE001 - a missing module shows up in the run itself
+        # priming only: whatever the import raises (ImportError, or a broken native build's OSError, AttributeError,
+        # ...) is raised again by the solve's own import, inside run_once's try, and recorded with the run
+        except Exception:
             pass
 
 
@@ -60,8 +75,15 @@ def column(backend: str, mode: str) -> str:
     return backend if mode == "centralized" else f"{backend} ({mode})"
 
 
-def run_once(mission: Mission, backend: str, time_limit: float | None = None, *, label: str | None = None,
-             repeat: int = 1, mode: str = "centralized") -> Run:
+def run_once(
+    mission: Mission,
+    backend: str,
+    time_limit: float | None = None,
+    *,
+    label: str | None = None,
+    repeat: int = 1,
+    mode: str = "centralized",
+) -> Run:
     """Solve ``mission`` with ``backend`` under ``time_limit`` [s] in ``mode`` (centralized, distributed) and verify
     the result; never raises an Exception.
 
@@ -69,11 +91,6 @@ def run_once(mission: Mission, backend: str, time_limit: float | None = None, *,
     module's SQP; the run is timed as a whole). A converged run that ends past the limit keeps ``converged`` but
     does not count as a success.
     """
-    import ntgdsl
-    from ntgdsl.errors import UnknownBackend
-    from ntgdsl.sqp_result import Status
-    from ntgdsl.verify import verify
-
     name = label or mission.name
     run = Run(name, str(mission.source), column(backend, mode), repeat, status="", mode=mode)
     m = with_time_limit(mission, time_limit) if time_limit is not None else mission
@@ -82,11 +99,12 @@ def run_once(mission: Mission, backend: str, time_limit: float | None = None, *,
     prime_backend(backend)
     t0 = time.perf_counter()
     try:
-        sol = ntgdsl.solve(m, backend)
+        sol = solve(m, backend)
     except UnknownBackend as e:
         run.status, run.message = UNKNOWN_BACKEND, str(e)
         return run
-    except Exception as e:  # noqa: BLE001 - a crashing backend is a result, not the end of the comparison
+    # the comparison records a crashing backend (any exception of its solve) as this run's result and goes on
+    except Exception as e:
         run.wall_time = time.perf_counter() - t0
         run.status = f"{CRASHED}: {type(e).__name__}: {first_line(str(e))}"
         run.message = "".join(traceback.format_exception_only(type(e), e)).strip()
@@ -109,7 +127,8 @@ def run_once(mission: Mission, backend: str, time_limit: float | None = None, *,
         run.verified, run.max_violation = bool(rep.ok), float(rep.max_violation)
         if not rep.ok:
             run.message += "; verify: " + "; ".join(f"{c.name} {c.worst:+.3g} {c.unit}" for c in rep.failed)
-    except Exception as e:  # noqa: BLE001
+    # a checker that crashes on this backend's solution is recorded in the run (not verified), not a lost comparison
+    except Exception as e:
         run.verified = False
         run.message += f"; verify crashed: {type(e).__name__}: {first_line(str(e))}"
     within = time_limit is None or run.wall_time <= time_limit
@@ -121,8 +140,21 @@ def run_once(mission: Mission, backend: str, time_limit: float | None = None, *,
 
 def _iteration_dict(it: Any) -> dict[str, Any]:
     d = asdict(it)
-    keep = ("k", "cost", "violation", "merit", "penalty", "trust_radius", "accepted", "stopped", "qp_status", "qp_iterations",
-            "qp_time", "build_time", "rows")
+    keep = (
+        "k",
+        "cost",
+        "violation",
+        "merit",
+        "penalty",
+        "trust_radius",
+        "accepted",
+        "stopped",
+        "qp_status",
+        "qp_iterations",
+        "qp_time",
+        "build_time",
+        "rows",
+    )
     return {k: plain(d[k]) for k in keep if k in d}
 
 
@@ -133,15 +165,28 @@ def _as_run(outcome: Outcome, label: str, source: str, backend: str, repeat: int
     if outcome.status is TaskStatus.TIMED_OUT:
         return Run(label, source, backend, repeat, TIME_LIMIT, message=outcome.message, wall_time=outcome.seconds)
     if outcome.status is TaskStatus.LOST:
-        return Run(label, source, backend, repeat, f"{CRASHED}: worker process died",
-                   message=f"the solver crashed its worker process (e.g. a segmentation fault): {outcome.message}")
+        return Run(
+            label,
+            source,
+            backend,
+            repeat,
+            f"{CRASHED}: worker process died",
+            message=f"the solver crashed its worker process (e.g. a segmentation fault): {outcome.message}",
+        )
     return Run(label, source, backend, repeat, f"{CRASHED}: {first_line(outcome.message)}", message=outcome.message)
 
 
-def run_comparison(missions: Sequence[Mission], backends: Sequence[str], repeats: int = 3,
-                   time_limit: float | None = 60.0, *, isolate: bool = True, executor: Executor | None = None,
-                   progress: Callable[[Run | None, str], None] | None = None,
-                   modes: Sequence[str] = ("centralized",)) -> list[Run]:
+def run_comparison(
+    missions: Sequence[Mission],
+    backends: Sequence[str],
+    repeats: int = 3,
+    time_limit: float | None = 60.0,
+    *,
+    isolate: bool = True,
+    executor: Executor | None = None,
+    progress: Callable[[Run | None, str], None] | None = None,
+    modes: Sequence[str] = ("centralized",),
+) -> list[Run]:
     """Solve every mission with every backend in every mode ``repeats`` times; the runs in (mission, backend, mode,
     repeat) order.
 
@@ -162,7 +207,7 @@ def run_comparison(missions: Sequence[Mission], backends: Sequence[str], repeats
         Without ``executor``: solve in a worker process (killed after :data:`HARD_LIMIT_FACTOR` x limit +
         :data:`HARD_LIMIT_GRACE` s), or in this process (a hung solver then hangs the run).
     executor
-        Where to solve (:func:`ntgdsl.batch.make_executor`); a process pool kills a worker past
+        Where to solve (:func:`ntgdsl.batch.tasks.make_executor`); a process pool kills a worker past
         the hard limit, Dask drops its result. A worker that dies is replaced and its run tried
         once more, then recorded as ``crashed``.
     progress
@@ -177,59 +222,118 @@ def run_comparison(missions: Sequence[Mission], backends: Sequence[str], repeats
         One per (mission, backend, repeat), in that order. On KeyboardInterrupt, the runs so far
         (the exception is re-raised with them as ``e.runs``).
     """
-    from ntgdsl.batch import Task, make_executor, run_tasks
 
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
-    hard = None if time_limit is None else HARD_LIMIT_FACTOR * time_limit + HARD_LIMIT_GRACE
-    labels = mission_labels(missions)
-    cells = [(m, label, b, mode, k) for m, label in zip(missions, labels) for b in backends for mode in modes
-             for k in range(1, repeats + 1)]
-    tasks = [Task(run_once, (m, b, time_limit), {"label": label, "repeat": k, "mode": mode},
-                  after=i - 1 if k > 1 else None, timeout=hard, label=f"{label} / {column(b, mode)} #{k}")
-             for i, (m, label, b, mode, k) in enumerate(cells)]
-    runs: dict[int, Run] = {}
+    comparison = _Comparison(missions, backends, repeats, time_limit, modes, progress)
+    own = make_executor(1, isolate=isolate) if executor is None else None
+    try:
+        outcomes = run_tasks(
+            comparison.tasks,
+            executor if own is None else own,
+            skip=comparison.skip,
+            on_start=comparison.started,
+            on_done=comparison.done,
+        )
+    except KeyboardInterrupt as e:
+        if own is not None:
+            own.close(kill=True)
+        e.runs = [comparison.run_of(o) for o in sorted(getattr(e, "outcomes", []), key=lambda o: o.index)]  # type: ignore[attr-defined]
+        raise
+    if own is not None:
+        own.close()
+    return [comparison.run_of(o) for o in outcomes]
 
-    def as_run(o: Outcome) -> Run:
-        if o.index not in runs:
-            m, label, b, mode, k = cells[o.index]
-            runs[o.index] = _as_run(o, label, str(m.source), column(b, mode), k)
-            runs[o.index].mode = mode
-        return runs[o.index]
 
-    def skip(i: int, prev: Outcome) -> Run | None:
-        before = as_run(prev)
+_RunSpec = tuple["Mission", str, str, str, int]
+"""One run of a comparison: (mission, its label, backend, mode, repeat)."""
+
+
+class _Comparison:
+    """The runs of one :func:`run_comparison`: a task per (mission, backend, mode, repeat), the repeats of a cell
+    chained (``after``), and the :class:`Run` of each outcome as it comes in (see :func:`run_comparison` for the
+    parameters)."""
+
+    def __init__(
+        self,
+        missions: Sequence[Mission],
+        backends: Sequence[str],
+        repeats: int,
+        time_limit: float | None,
+        modes: Sequence[str],
+        progress: Callable[[Run | None, str], None] | None,
+    ) -> None:
+        hard = None if time_limit is None else HARD_LIMIT_FACTOR * time_limit + HARD_LIMIT_GRACE
+        labels = mission_labels(missions)
+        self.cells: list[_RunSpec] = [
+            (m, label, b, mode, k)
+            for m, label in zip(missions, labels, strict=True)
+            for b in backends
+            for mode in modes
+            for k in range(1, repeats + 1)
+        ]
+        self.tasks = [
+            Task(
+                run_once,
+                (m, b, time_limit),
+                {"label": label, "repeat": k, "mode": mode},
+                after=i - 1 if k > 1 else None,
+                timeout=hard,
+                label=f"{label} / {column(b, mode)} #{k}",
+            )
+            for i, (m, label, b, mode, k) in enumerate(self.cells)
+        ]
+        self.progress = progress
+        self.runs: dict[int, Run] = {}
+
+    def run_of(self, o: Outcome) -> Run:
+        """The run of a task's outcome (made once, then the same object)."""
+        if o.index not in self.runs:
+            m, label, b, mode, k = self.cells[o.index]
+            self.runs[o.index] = _as_run(o, label, str(m.source), column(b, mode), k)
+            self.runs[o.index].mode = mode
+        return self.runs[o.index]
+
+    def skip(self, i: int, prev: Outcome) -> Run | None:
+        """Run ``i`` not run, as the repeat before it (``prev``) ended with a time-out or an unknown backend; or
+        None to run it."""
+        before = self.run_of(prev)
         if before.status not in (TIME_LIMIT, UNKNOWN_BACKEND):
             return None
-        m, label, b, mode, k = cells[i]
-        return Run(label, str(m.source), column(b, mode), k, before.status, skipped=True, mode=mode,
-                   message=f"not run: repeat {before.repeat} ended with {before.status}")
+        m, label, b, mode, k = self.cells[i]
+        return Run(
+            label,
+            str(m.source),
+            column(b, mode),
+            k,
+            before.status,
+            skipped=True,
+            mode=mode,
+            message=f"not run: repeat {before.repeat} ended with {before.status}",
+        )
 
-    def started(i: int, attempt: int) -> None:
-        if progress:
-            progress(None, tasks[i].label + (f" (attempt {attempt})" if attempt > 1 else ""))
+    def started(self, i: int, attempt: int) -> None:
+        """Task ``i`` was handed to a worker (``attempt`` 1, 2, …): ``progress(None, "mission / backend #k")``."""
+        if self.progress:
+            self.progress(None, self.tasks[i].label + (f" (attempt {attempt})" if attempt > 1 else ""))
 
-    def done(o: Outcome) -> None:
-        if progress:
-            progress(as_run(o), "")
-
-    own = executor is None
-    executor = make_executor(1, isolate=isolate) if own else executor
-    try:
-        outcomes = run_tasks(tasks, executor, skip=skip, on_start=started, on_done=done)
-    except KeyboardInterrupt as e:
-        if own:
-            executor.close(kill=True)
-        e.runs = [as_run(o) for o in sorted(getattr(e, "outcomes", []), key=lambda o: o.index)]  # type: ignore[attr-defined]
-        raise
-    if own:
-        executor.close()
-    return [as_run(o) for o in outcomes]
+    def done(self, o: Outcome) -> None:
+        """A task ended: ``progress(run, "")``."""
+        if self.progress:
+            self.progress(self.run_of(o), "")
 
 
-def command_line(files: Sequence[str | Path], backends: Sequence[str], repeats: int, time_limit: float | None,
-                 directory: Path, isolate: bool, jobs: int | None = None, scheduler: str | None = None,
-                 modes: Sequence[str] = ("centralized",)) -> str:
+def command_line(
+    files: Sequence[str | Path],
+    backends: Sequence[str],
+    repeats: int,
+    time_limit: float | None,
+    directory: Path,
+    isolate: bool,
+    jobs: int | None = None,
+    scheduler: str | None = None,
+    modes: Sequence[str] = ("centralized",),
+) -> str:
     """The ``ntg compare`` command that reproduces a comparison."""
     import shlex
 

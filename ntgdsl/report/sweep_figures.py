@@ -4,11 +4,12 @@ the spread of the cost (:func:`plot_cost_spread`) and the slowest copies (:func:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
-from ntgdsl.atomic_file import atomic_file
-from ntgdsl.sweep import VariantRun
+from ntgdsl.io.atomic_file import atomic_file
+from ntgdsl.report.sweep import VariantRun
 
 OK_COLOR, FAIL_COLOR = "#4c72b0", "firebrick"
 
@@ -43,8 +44,13 @@ def plot_iterations(runs: Sequence[VariantRun], path: Path, title: str) -> Path:
         bins = [b - 0.5 for b in range(lo, hi + 2)]
         ok = [r.iterations for r in solved if r.success]
         bad = [r.iterations for r in solved if not r.success]
-        ax.hist([ok, bad], bins=bins, stacked=True, color=[OK_COLOR, FAIL_COLOR],
-                label=[f"converged and verified ({len(ok)})", f"failed ({len(bad)})"])
+        ax.hist(
+            [ok, bad],
+            bins=bins,
+            stacked=True,
+            color=[OK_COLOR, FAIL_COLOR],
+            label=[f"converged and verified ({len(ok)})", f"failed ({len(bad)})"],
+        )
         ax.legend(fontsize=8)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
@@ -66,13 +72,16 @@ def plot_cost_spread(runs: Sequence[VariantRun], path: Path, title: str) -> Path
 
         costs = [r.cost for r in ok]
         med = statistics.median(costs)
-        ax.axhspan(min(costs), max(costs), color=OK_COLOR, alpha=0.08, label=f"min–max {min(costs):.4g}–{max(costs):.4g}")
+        ax.axhspan(
+            min(costs), max(costs), color=OK_COLOR, alpha=0.08, label=f"min–max {min(costs):.4g}–{max(costs):.4g}"
+        )
         ax.axhline(med, color="0.3", ls="--", lw=1, label=f"median {med:.4g}")
         ax.plot([r.seed for r in ok], costs, "o", color=OK_COLOR, ms=4, label="converged and verified")
         bad = [r for r in runs if not r.success and math.isfinite(r.cost)]
         if bad:
-            ax.plot([r.seed for r in bad], [r.cost for r in bad], "x", color=FAIL_COLOR, ms=6,
-                    label="failed (last iterate)")
+            ax.plot(
+                [r.seed for r in bad], [r.cost for r in bad], "x", color=FAIL_COLOR, ms=6, label="failed (last iterate)"
+            )
         ax.legend(fontsize=8)
         spread = (max(costs) - min(costs)) / abs(med) if med else math.nan
         ax.set_title(f"{title}: cost per copy (spread {spread:.1%} of the median)")

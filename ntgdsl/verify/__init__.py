@@ -1,8 +1,8 @@
 r"""An independent check of a solved mission against the mission's own statements.
 
 :func:`verify` does not use the transcription's matrices, its constraint terms
-or :meth:`~ntgdsl.transcription.Transcription.positions`. It rebuilds every
-robot's trajectory from :meth:`ntgdsl.solution.Solution.spline_pieces` with
+or :meth:`~ntgdsl.transcription.transcription.Transcription.positions`. It rebuilds every
+robot's trajectory from :meth:`ntgdsl.solution.solution.Solution.spline_pieces` with
 :class:`scipy.interpolate.BSpline` on a clamped knot vector it builds itself
 (order k, l uniform intervals, interior breakpoints of multiplicity k - m),
 evaluates it on a fine absolute-time grid and checks, each reporting the worst
@@ -48,7 +48,7 @@ value and where it occurs:
   mission's ``temporal_margin`` making strict inequalities strict, and the
   relations' ``min_gap`` / ``max_gap``;
 * activity ``min_duration``, ``max_duration``, ``earliest_start`` and ``latest_end``;
-* every constraint added in Python (:meth:`ntgdsl.model.Model.add_constraint`), one check
+* every constraint added in Python (:meth:`ntgdsl.model.model.Model.add_constraint`), one check
   ``user:<name>`` each: CVXPY evaluates its expression at the variables rebuilt from the plan's
   spline pieces (:mod:`~ntgdsl.verify.user`).
 
@@ -67,11 +67,44 @@ from ntgdsl.verify.allen import allen_excess
 from ntgdsl.verify.checks import verify
 from ntgdsl.verify.dynamics import INPUT_CHECKERS, Excess, InputChecker
 from ntgdsl.verify.report import Check, Report
-from ntgdsl.verify.tolerances import (ACCEL_RTOL, DENSE_PER_INTERVAL, HEADING_TOL, MIN_SPEED_FRACTION, MOVING_FRACTION,
-                                      MOVING_SPEED, POSITION_TOL, SPEED_RTOL, TIME_TOL, TURN_RATE_RTOL, VELOCITY_TOL)
+from ntgdsl.verify.tolerances import (
+    ACCEL_RTOL,
+    DENSE_PER_INTERVAL,
+    HEADING_TOL,
+    MIN_SPEED_FRACTION,
+    MOVING_FRACTION,
+    MOVING_SPEED,
+    POSITION_TOL,
+    SPEED_RTOL,
+    TIME_TOL,
+    TURN_RATE_RTOL,
+    VELOCITY_TOL,
+)
 from ntgdsl.verify.trajectory import Piece, Trajectory, clamped_knots, derivative, time_grid, trajectories
 
-__all__ = ["Check", "INPUT_CHECKERS", "Piece", "Report", "Trajectory", "allen_excess", "clamped_knots",
-           "time_grid", "trajectories", "verify"]
-# also importable from here, as before the split: the tolerances (ACCEL_RTOL, …, VELOCITY_TOL), Excess,
-# InputChecker, derivative
+__all__ = [
+    "ACCEL_RTOL",
+    "Check",
+    "DENSE_PER_INTERVAL",
+    "Excess",
+    "HEADING_TOL",
+    "INPUT_CHECKERS",
+    "InputChecker",
+    "MIN_SPEED_FRACTION",
+    "MOVING_FRACTION",
+    "MOVING_SPEED",
+    "POSITION_TOL",
+    "Piece",
+    "Report",
+    "SPEED_RTOL",
+    "TIME_TOL",
+    "TURN_RATE_RTOL",
+    "Trajectory",
+    "VELOCITY_TOL",
+    "allen_excess",
+    "clamped_knots",
+    "derivative",
+    "time_grid",
+    "trajectories",
+    "verify",
+]

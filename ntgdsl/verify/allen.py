@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-
 # X relation Y as conditions on the endpoints xs, xe, ys, ye; ("lt", a, b) is a < b, ("eq", a, b) a = b.
 _ALLEN: dict[str, tuple[tuple[str, str, str], ...]] = {
     "before": (("lt", "xe", "ys"),),
@@ -23,8 +22,9 @@ _ALLEN: dict[str, tuple[tuple[str, str, str], ...]] = {
 }
 
 
-def allen_excess(relation: str, x: tuple[float, float], y: tuple[float, float], margin: float,
-                 min_gap: float | None = None) -> tuple[float, str]:
+def allen_excess(
+    relation: str, x: tuple[float, float], y: tuple[float, float], margin: float, min_gap: float | None = None
+) -> tuple[float, str]:
     """Worst excess [s] of ``X relation Y`` for intervals x = (start, end), y = (start, end) [s].
 
     A strict ``a < b`` needs ``b - a >= margin`` (``min_gap`` instead, for before/after,

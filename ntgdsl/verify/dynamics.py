@@ -5,18 +5,25 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from ntgdsl.mission import DoubleIntegratorRobot, Robot, SingleIntegratorRobot, SpeedBoundedRobot, UnicycleRobot
 from ntgdsl.verify.report import xy
-from ntgdsl.verify.tolerances import (ACCEL_RTOL, DENSE_PER_INTERVAL, HEADING_TOL, MIN_SPEED_FRACTION, MOVING_FRACTION,
-                                      MOVING_SPEED, SPEED_RTOL, TURN_RATE_RTOL, VELOCITY_TOL)
+from ntgdsl.verify.tolerances import (
+    ACCEL_RTOL,
+    DENSE_PER_INTERVAL,
+    HEADING_TOL,
+    MIN_SPEED_FRACTION,
+    MOVING_FRACTION,
+    MOVING_SPEED,
+    SPEED_RTOL,
+    TURN_RATE_RTOL,
+    VELOCITY_TOL,
+)
 from ntgdsl.verify.trajectory import Piece, Trajectory, derivative
-
-if TYPE_CHECKING:
-    from ntgdsl.mission import Robot
 
 
 @dataclass(frozen=True)
@@ -46,8 +53,10 @@ class Excess:
     tol: float | None = None
 
 
-InputChecker = Callable[["Robot", Trajectory, np.ndarray], "Excess | list[Excess]"]
-"""(robot, trajectory, absolute times [s]) -> the worst excess over each of the model's bounds."""
+InputChecker = Callable[[Robot, Trajectory, np.ndarray], "Excess | list[Excess]"]
+"""(robot, trajectory, absolute times [s]) -> the worst excess over each of the model's bounds. The checker of a
+dynamics name (:data:`INPUT_CHECKERS`) is given robots of that name only: of its class in
+:data:`ntgdsl.mission.ROBOT_CLASSES`."""
 
 
 class _Best:
@@ -72,6 +81,7 @@ def _dense_times(grid: np.ndarray, piece: Piece) -> np.ndarray:
 
 def _single_integrator(robot: Robot, traj: Trajectory, grid: np.ndarray) -> list[Excess]:
     """|vx| <= max_input[0], |vy| <= max_input[1] [m/s] during every segment."""
+    assert isinstance(robot, SingleIntegratorRobot)  # INPUT_CHECKERS["single_integrator"]
     umax = np.asarray(robot.max_input, dtype=float)
     best = _Best("input_bounds", "m/s", input_tolerance(robot))
     for piece in traj.pieces:
@@ -80,21 +90,26 @@ def _single_integrator(robot: Robot, traj: Trajectory, grid: np.ndarray) -> list
         vel = piece.velocity(piece.tau(t))
         excess = np.abs(vel) - umax[None, :]
         k, ax = np.unravel_index(int(np.argmax(excess)), excess.shape)
-        best.offer(float(excess[k, ax]), piece.name, float(t[k]),
-                   f"|v{'xy'[ax]}| = {abs(vel[k, ax]):.6g} m/s vs max_input[{ax}] = {umax[ax]:g} m/s")
+        best.offer(
+            float(excess[k, ax]),
+            piece.name,
+            float(t[k]),
+            f"|v{'xy'[ax]}| = {abs(vel[k, ax]):.6g} m/s vs max_input[{ax}] = {umax[ax]:g} m/s",
+        )
     return [best.ex]
 
 
-def _speed(robot: Robot, traj: Trajectory, grid: np.ndarray) -> Excess:
+def _speed(robot: SpeedBoundedRobot, traj: Trajectory, grid: np.ndarray) -> Excess:
     """|v| <= max_speed [m/s] during every segment."""
-    vmax = float(robot.max_speed)  # type: ignore[arg-type]
+    vmax = robot.speed_bound()
     best = _Best("speed", "m/s", SPEED_RTOL * max(vmax, 1.0))
     for piece in traj.pieces:
         t = _dense_times(grid, piece)
         speed = np.hypot(*piece.velocity(piece.tau(t)).T)
         k = int(np.argmax(speed))
-        best.offer(float(speed[k] - vmax), piece.name, float(t[k]),
-                   f"|v| = {speed[k]:.6g} m/s vs max_speed = {vmax:g} m/s")
+        best.offer(
+            float(speed[k] - vmax), piece.name, float(t[k]), f"|v| = {speed[k]:.6g} m/s vs max_speed = {vmax:g} m/s"
+        )
     return best.ex
 
 
@@ -116,37 +131,56 @@ def _boundaries(traj: Trajectory) -> list[tuple[str, float, np.ndarray, np.ndarr
     for piece in traj.pieces:
         for tau, left, right in piece.velocity_limits():
             out.append((f"{piece.name} at tau = {tau:g}", piece.start + tau * piece.duration, left, right))
-    for a, b in zip(traj.pieces[:-1], traj.pieces[1:]):
+    for a, b in zip(traj.pieces[:-1], traj.pieces[1:], strict=True):
         out.append((f"{a.name}->{b.name}", a.end, a.velocity(np.array([1.0]))[0], b.velocity(np.array([0.0]))[0]))
     return sorted(out, key=lambda x: x[1])
 
 
 def _double_integrator(robot: Robot, traj: Trajectory, grid: np.ndarray) -> list[Excess]:
     """Speed, acceleration, velocity continuity, start velocity and end at rest of a double integrator."""
-    amax = float(robot.max_accel)  # type: ignore[arg-type]
+    assert isinstance(robot, DoubleIntegratorRobot)  # INPUT_CHECKERS["double_integrator"]
+    assert robot.max_accel is not None  # a required key of the model (validate_mission)
+    amax = float(robot.max_accel)
     acc = _Best("acceleration", "m/s^2", ACCEL_RTOL * max(amax, 1.0))
     for piece in traj.pieces:
         t = _dense_times(grid, piece)
         a = np.hypot(*piece.acceleration(piece.tau(t)).T)
         k = int(np.argmax(a))
-        acc.offer(float(a[k] - amax), piece.name, float(t[k]),
-                  f"|a| = {a[k]:.6g} m/s^2 vs max_accel = {amax:g} m/s^2")
+        acc.offer(float(a[k] - amax), piece.name, float(t[k]), f"|a| = {a[k]:.6g} m/s^2 vs max_accel = {amax:g} m/s^2")
     cont = _Best("velocity_continuity", "m/s", VELOCITY_TOL)
-    for where, t, before, after in _boundaries(traj):
+    for where, at, before, after in _boundaries(traj):
         e = float(np.hypot(*(after - before)))
-        cont.offer(e, where, t, f"velocity jumps by {e:.3g} m/s from {xy(before)} to {xy(after)} m/s")
+        cont.offer(e, where, at, f"velocity jumps by {e:.3g} m/s from {xy(before)} to {xy(after)} m/s")
     out = [_speed(robot, traj, grid), acc.ex, cont.ex]
     first, last = traj.pieces[0], traj.pieces[-1]
     v0 = np.asarray(robot.start_velocity or (0.0, 0.0), dtype=float)
     vs = first.velocity(np.array([0.0]))[0]
     e = float(np.hypot(*(vs - v0)))
-    out.append(Excess(e, first.name, 0.0, f"v(0) = {xy(vs)} m/s, start_velocity {xy(v0)} m/s ({e:.3g} m/s off)",
-                      "start_velocity", "m/s", VELOCITY_TOL))
+    out.append(
+        Excess(
+            e,
+            first.name,
+            0.0,
+            f"v(0) = {xy(vs)} m/s, start_velocity {xy(v0)} m/s ({e:.3g} m/s off)",
+            "start_velocity",
+            "m/s",
+            VELOCITY_TOL,
+        )
+    )
     if robot.end_at_rest is not False:
         ve = last.velocity(np.array([1.0]))[0]
         e = float(np.hypot(*ve))
-        out.append(Excess(e, last.name, last.end, f"ends with velocity {xy(ve)} m/s ({e:.3g} m/s), not at rest",
-                          "end_at_rest", "m/s", VELOCITY_TOL))
+        out.append(
+            Excess(
+                e,
+                last.name,
+                last.end,
+                f"ends with velocity {xy(ve)} m/s ({e:.3g} m/s), not at rest",
+                "end_at_rest",
+                "m/s",
+                VELOCITY_TOL,
+            )
+        )
     return out
 
 
@@ -170,7 +204,9 @@ def _start_direction(piece: Piece) -> tuple[np.ndarray | None, str]:
 
 def _unicycle(robot: Robot, traj: Trajectory, grid: np.ndarray) -> list[Excess]:
     """Speed (max and min), turn rate, heading continuity, heading at rest and start heading of a kinematic unicycle."""
-    vmax, wmax = float(robot.max_speed), float(robot.max_turn_rate)  # type: ignore[arg-type]
+    assert isinstance(robot, UnicycleRobot)  # INPUT_CHECKERS["unicycle"]
+    assert robot.max_turn_rate is not None  # a required key of the model (validate_mission)
+    vmax, wmax = robot.speed_bound(), float(robot.max_turn_rate)
     turn = _Best("turn_rate", "rad/s", TURN_RATE_RTOL * wmax)
     for piece in traj.pieces:
         t = _dense_times(grid, piece)
@@ -184,16 +220,25 @@ def _unicycle(robot: Robot, traj: Trajectory, grid: np.ndarray) -> list[Excess]:
         omega = np.zeros(len(t))
         omega[moving] = (d1[moving, 0] * d2[moving, 1] - d1[moving, 1] * d2[moving, 0]) / sq[moving] / piece.duration
         k = int(np.argmax(np.where(moving, np.abs(omega), -np.inf)))
-        turn.offer(float(abs(omega[k]) - wmax), piece.name, float(t[k]),
-                   f"|turn rate| = {abs(omega[k]):.6g} rad/s vs max_turn_rate = {wmax:g} rad/s "
-                   f"(tau = {tau[k]:.4f}, speed {speed[k]:.3g} m/s)")
+        turn.offer(
+            float(abs(omega[k]) - wmax),
+            piece.name,
+            float(t[k]),
+            f"|turn rate| = {abs(omega[k]):.6g} rad/s vs max_turn_rate = {wmax:g} rad/s "
+            f"(tau = {tau[k]:.4f}, speed {speed[k]:.3g} m/s)",
+        )
     head = _Best("heading_continuity", "rad", HEADING_TOL)
-    for where, t, before, after in _boundaries(traj):
+    for where, at, before, after in _boundaries(traj):
         sb, sa = float(np.hypot(*before)), float(np.hypot(*after))
         if sb > MOVING_SPEED and sa > MOVING_SPEED:
             e = _angle(before, after)
-            head.offer(e, where, t, f"heading jumps by {e:.3g} rad from {_heading(before):.6g} to "
-                       f"{_heading(after):.6g} rad (speeds {sb:.3g}, {sa:.3g} m/s)")
+            head.offer(
+                e,
+                where,
+                at,
+                f"heading jumps by {e:.3g} rad from {_heading(before):.6g} to "
+                f"{_heading(after):.6g} rad (speeds {sb:.3g}, {sa:.3g} m/s)",
+            )
     vmin = getattr(robot, "min_speed", None)
     vmin = float(vmin) if vmin is not None else MIN_SPEED_FRACTION * vmax
     slow = _Best("min_speed", "m/s", SPEED_RTOL * max(vmax, 1.0))
@@ -201,22 +246,41 @@ def _unicycle(robot: Robot, traj: Trajectory, grid: np.ndarray) -> list[Excess]:
         t = _dense_times(grid, piece)
         speed = np.hypot(*piece.velocity(piece.tau(t)).T)
         k = int(np.argmin(speed))
-        slow.offer(float(vmin - speed[k]), piece.name, float(t[k]),
-                   f"|v| = {speed[k]:.6g} m/s vs min_speed = {vmin:g} m/s")
+        slow.offer(
+            float(vmin - speed[k]), piece.name, float(t[k]), f"|v| = {speed[k]:.6g} m/s vs min_speed = {vmin:g} m/s"
+        )
     out = [_speed(robot, traj, grid), slow.ex, turn.ex, head.ex, _heading_at_rest(robot, traj, grid)]
     th0 = float(robot.start_heading or 0.0)
     direction, how = _start_direction(traj.pieces[0])
     if direction is not None:
         e = _angle(direction, np.array([math.cos(th0), math.sin(th0)]))
-        out.append(Excess(e, traj.pieces[0].name, 0.0, f"sets off at heading {_heading(direction):.6g} rad "
-                          f"(from its {how}), start_heading {th0:g} rad", "start_heading", "rad", HEADING_TOL))
+        out.append(
+            Excess(
+                e,
+                traj.pieces[0].name,
+                0.0,
+                f"sets off at heading {_heading(direction):.6g} rad (from its {how}), start_heading {th0:g} rad",
+                "start_heading",
+                "rad",
+                HEADING_TOL,
+            )
+        )
     else:
-        out.append(Excess(-math.inf, traj.pieces[0].name, 0.0, "does not move in its first segment: no heading",
-                          "start_heading", "rad", HEADING_TOL))
+        out.append(
+            Excess(
+                -math.inf,
+                traj.pieces[0].name,
+                0.0,
+                "does not move in its first segment: no heading",
+                "start_heading",
+                "rad",
+                HEADING_TOL,
+            )
+        )
     return out
 
 
-def _heading_at_rest(robot: Robot, traj: Trajectory, grid: np.ndarray) -> Excess:
+def _heading_at_rest(robot: UnicycleRobot, traj: Trajectory, grid: np.ndarray) -> Excess:
     """A unicycle turns in place no faster than max_turn_rate.
 
     Where the robot is (nearly) at rest its heading is not given by the flat output. Whatever it
@@ -227,8 +291,9 @@ def _heading_at_rest(robot: Robot, traj: Trajectory, grid: np.ndarray) -> Excess
     between them. Every segment boundary contributes its two one-sided velocities (end of one, start
     of the next).
     """
-    wmax = float(robot.max_turn_rate)  # type: ignore[arg-type]
-    slow = MOVING_FRACTION * float(robot.max_speed)  # type: ignore[arg-type]
+    assert robot.max_turn_rate is not None  # a required key of the model (validate_mission)
+    wmax = float(robot.max_turn_rate)
+    slow = MOVING_FRACTION * robot.speed_bound()
     th0 = float(robot.start_heading or 0.0)
     best = _Best("heading_at_rest", "rad", HEADING_TOL)
     times, vels, names = [], [], []
@@ -249,9 +314,13 @@ def _heading_at_rest(robot: Robot, traj: Trajectory, grid: np.ndarray) -> Excess
         if resting:
             turn = _angle(prev_v, vel[i])
             allowed = wmax * (t[i] - prev_t)
-            best.offer(turn - allowed, names[i], float(t[i]),
-                       f"heading turns by {turn:.6g} rad at rest, from {_heading(prev_v):.6g} rad ({prev_what}) to "
-                       f"{_heading(vel[i]):.6g} rad at t = {t[i]:.3f} s; max_turn_rate allows {allowed:.3g} rad")
+            best.offer(
+                turn - allowed,
+                names[i],
+                float(t[i]),
+                f"heading turns by {turn:.6g} rad at rest, from {_heading(prev_v):.6g} rad ({prev_what}) to "
+                f"{_heading(vel[i]):.6g} rad at t = {t[i]:.3f} s; max_turn_rate allows {allowed:.3g} rad",
+            )
             resting = False
         prev_t, prev_v, prev_what = float(t[i]), vel[i], f"moving at t = {t[i]:.3f} s"
     return best.ex
@@ -267,5 +336,8 @@ another model. A checker returns one :class:`Excess` per check (a single one is 
 
 
 def input_tolerance(robot: Robot) -> float:
+    """The accepted excess [m/s] over a single integrator's input bounds: :data:`SPEED_RTOL` of its largest
+    ``max_input`` (of 1 m/s, when it has none or a smaller one)."""
+    assert isinstance(robot, SingleIntegratorRobot), "only a single integrator has input bounds (max_input)"
     bound = max((abs(u) for u in (robot.max_input or ())), default=1.0)
     return SPEED_RTOL * max(bound, 1.0)

@@ -4,7 +4,11 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Check:
@@ -95,9 +99,12 @@ class Report:
         return any(c.name == name for c in self.checks)
 
     def __str__(self) -> str:
-        head = (f"verify {self.mission}: {'OK' if self.ok else 'FAILED'} "
-                f"({len(self.checks) - len(self.failed)}/{len(self.checks)} checks passed"
-                + ("" if self.ok else f", max violation {self.max_violation:.3g}") + ")")
+        head = (
+            f"verify {self.mission}: {'OK' if self.ok else 'FAILED'} "
+            f"({len(self.checks) - len(self.failed)}/{len(self.checks)} checks passed"
+            + ("" if self.ok else f", max violation {self.max_violation:.3g}")
+            + ")"
+        )
         lines = [head]
         for c in self.checks:
             mark = "skip" if c.skipped else ("ok" if c.ok else "FAIL")
@@ -119,8 +126,15 @@ class Worst:
         self.where = ""
         self.time: float | None = None
 
-    def offer(self, excess: float, detail: str, robots: tuple[str, ...] = (), where: str = "",
-              time: float | None = None, tol: float | None = None) -> None:
+    def offer(
+        self,
+        excess: float,
+        detail: str,
+        robots: tuple[str, ...] = (),
+        where: str = "",
+        time: float | None = None,
+        tol: float | None = None,
+    ) -> None:
         """Record one case: its excess (NaN counts as infinite), where it is, and ``tol`` instead of the check's own."""
         if math.isnan(excess):
             excess = math.inf
@@ -130,10 +144,11 @@ class Worst:
 
     def check(self) -> Check:
         """The :class:`Check` of everything offered so far."""
-        return Check(self.name, not self.bad, float(self.worst), self.detail, self.unit, self.robots, self.where,
-                     self.time)
+        return Check(
+            self.name, not self.bad, float(self.worst), self.detail, self.unit, self.robots, self.where, self.time
+        )
 
 
-def xy(p) -> str:
+def xy(p: Sequence[float] | np.ndarray) -> str:
     """A point or vector as ``(x, y)`` with 6 significant digits."""
     return f"({float(p[0]):.6g}, {float(p[1]):.6g})"

@@ -29,6 +29,6 @@ MIN_SPEED_FRACTION = 0.2
 DENSE_PER_INTERVAL = 64
 """Points per knot interval of every segment added to the time grid for the dynamics checks."""
 USER_TOL = 1e-6
-"""Absolute tolerance on a user constraint (:meth:`ntgdsl.model.Model.add_constraint`), in the unit of its
+"""Absolute tolerance on a user constraint (:meth:`ntgdsl.model.model.Model.add_constraint`), in the unit of its
 expression (metres for positions, seconds for times). The SQP holds user rows as hard linear rows, and a
 converged plan off them by more than 1e-7 m (1e-3 of the default feasibility tolerance) is projected back."""

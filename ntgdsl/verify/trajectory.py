@@ -1,10 +1,10 @@
 """Every robot's trajectory rebuilt independently from the solution's spline coefficients, with scipy.
 
 :func:`trajectories` does not use the transcription's matrices, its constraint terms or
-:meth:`~ntgdsl.transcription.Transcription.positions`: it builds a clamped knot vector itself
+:meth:`~ntgdsl.transcription.transcription.Transcription.positions`: it builds a clamped knot vector itself
 (order k, l uniform intervals, interior breakpoints of multiplicity k - m, :func:`clamped_knots`)
 and evaluates :class:`scipy.interpolate.BSpline` pieces of
-:meth:`ntgdsl.solution.Solution.spline_pieces`; :func:`time_grid` is the absolute-time grid the
+:meth:`ntgdsl.solution.solution.Solution.spline_pieces`; :func:`time_grid` is the absolute-time grid the
 checks sample on.
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 if TYPE_CHECKING:
-    from ntgdsl.solution import Solution
+    from ntgdsl.solution.solution import Solution
 
 
 def clamped_knots(order: int, intervals: int, smoothness: int) -> np.ndarray:
@@ -52,7 +52,7 @@ def derivative(spline: BSpline, nu: int = 1) -> BSpline:
         except ValueError:
             t, c, k = spline.t, np.asarray(spline.c, dtype=float), spline.k
             n = len(t) - k - 1
-            den = t[k + 1 : k + 1 + n - 1] - t[1 : n]
+            den = t[k + 1 : k + 1 + n - 1] - t[1:n]
             dc = np.where(den > 0, k * np.diff(c[:n]) / np.where(den > 0, den, 1.0), 0.0)
             spline = BSpline(t[1:-1], dc, k - 1, extrapolate=False)
     return spline
@@ -193,7 +193,7 @@ class Trajectory:
 
 
 def trajectories(solution: Solution) -> list[Trajectory]:
-    """Every robot's trajectory rebuilt from :meth:`~ntgdsl.solution.Solution.spline_pieces` with scipy."""
+    """Every robot's trajectory rebuilt from :meth:`~ntgdsl.solution.solution.Solution.spline_pieces` with scipy."""
     sp = solution.mission.spline
     knots = clamped_knots(sp.order, sp.intervals, sp.smoothness)
     degree = sp.order - 1
@@ -201,14 +201,28 @@ def trajectories(solution: Solution) -> list[Trajectory]:
     plans = solution.robots()
     for ri, robot in enumerate(solution.mission.robots):
         pieces = []
-        for (name, start, duration, cx, cy), plan in zip(solution.spline_pieces(ri), plans[ri].segments):
+        for (name, start, duration, cx, cy), plan in zip(solution.spline_pieces(ri), plans[ri].segments, strict=True):
             assert plan.name == name, (plan.name, name)
             bx = BSpline(knots, np.asarray(cx, dtype=float), degree, extrapolate=False)
             by = BSpline(knots, np.asarray(cy, dtype=float), degree, extrapolate=False)
             dx, dy = derivative(bx), derivative(by)
             ddx, ddy = (derivative(dx), derivative(dy)) if degree >= 2 else (None, None)
-            pieces.append(Piece(name, float(start), float(duration), bx, by, dx, dy, plan.kind, plan.activity,
-                                ddx, ddy, sp.intervals))
+            pieces.append(
+                Piece(
+                    name,
+                    float(start),
+                    float(duration),
+                    bx,
+                    by,
+                    dx,
+                    dy,
+                    plan.kind,
+                    plan.activity,
+                    ddx,
+                    ddy,
+                    sp.intervals,
+                )
+            )
         out.append(Trajectory(robot.name, tuple(pieces)))
     return out
 

@@ -1,7 +1,7 @@
-"""The user's constraints (:meth:`ntgdsl.model.Model.add_constraint`), checked by name at the plan.
+"""The user's constraints (:meth:`ntgdsl.model.model.Model.add_constraint`), checked by name at the plan.
 
 Independent of the compiled rows in the transcription's matrix: the NLP variables are rebuilt from
-the plan's own spline pieces (:meth:`ntgdsl.solution.Solution.spline_pieces`: every segment's
+the plan's own spline pieces (:meth:`ntgdsl.solution.solution.Solution.spline_pieces`: every segment's
 coefficients and duration, placed by robot and segment name), assigned to the model's CVXPY
 variable, and each constraint's expression is evaluated by CVXPY itself (``lhs - rhs`` for an
 inequality, so the room left shows as a negative excess; ``|lhs - rhs|`` for an equality). One
@@ -11,7 +11,7 @@ expression, with tolerance :data:`~ntgdsl.verify.tolerances.USER_TOL`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from ntgdsl.verify.report import Check, Worst
 from ntgdsl.verify.tolerances import USER_TOL
 
 if TYPE_CHECKING:
-    from ntgdsl.solution import Solution
+    from ntgdsl.solution.solution import Solution
 
 
 def user_checks(solution: Solution) -> list[Check]:
@@ -41,10 +41,17 @@ def user_checks(solution: Solution) -> list[Check]:
                 flat = excess.ravel(order="F")
                 k = int(np.argmax(flat))
                 label = f"{rows.name}[{i}]" if several else rows.name
-                where = label + (f"[{', '.join(str(int(j)) for j in np.unravel_index(k, excess.shape, order='F'))}]"
-                                 if excess.size > 1 else "")
-                w.offer(float(flat[k]), f"{where}: {what} = {flat[k]:+.3g} at the plan ({', '.join(rows.segments)})",
-                        rows.robots, where)
+                where = label + (
+                    f"[{', '.join(str(int(j)) for j in np.unravel_index(k, excess.shape, order='F'))}]"
+                    if excess.size > 1
+                    else ""
+                )
+                w.offer(
+                    float(flat[k]),
+                    f"{where}: {what} = {flat[k]:+.3g} at the plan ({', '.join(rows.segments)})",
+                    rows.robots,
+                    where,
+                )
             out.append(w.check())
         return out
     finally:
@@ -52,8 +59,17 @@ def user_checks(solution: Solution) -> list[Check]:
 
 
 def plan_variables(solution: Solution) -> np.ndarray:
-    """The NLP variables v rebuilt from the plan's spline pieces, placed by (robot, segment) name."""
+    """The NLP variables v rebuilt from the plan's spline pieces, placed by (robot, segment) name.
+
+    Raises
+    ------
+    ValueError
+        If the solution has no model's terms (:attr:`ntgdsl.transcription.transcription.Transcription.user`)
+        to place them by, or its pieces do not cover the model's variables.
+    """
     user = solution.transcription.user
+    if user is None:
+        raise ValueError("the solution's transcription has no user terms: no model's variables to rebuild")
     v = np.full(user.n, np.nan)
     for ri, robot in enumerate(solution.mission.robots):
         for name, _start, duration, cx, cy in solution.spline_pieces(ri):
@@ -64,9 +80,12 @@ def plan_variables(solution: Solution) -> np.ndarray:
     return v
 
 
-def signed_excess(c) -> tuple[np.ndarray, str]:
+def signed_excess(c: Any) -> tuple[np.ndarray, str]:
     """CVXPY's value of a constraint's excess at the variables' values, elementwise (positive: violated), and
-    what it is: ``lhs - rhs`` for ``lhs <= rhs`` (negative: the room left), ``|lhs - rhs|`` for ``lhs == rhs``."""
+    what it is: ``lhs - rhs`` for ``lhs <= rhs`` (negative: the room left), ``|lhs - rhs|`` for ``lhs == rhs``.
+
+    ``c`` is a CVXPY constraint (``Equality``, ``Zero``, ``NonNeg``, ``Inequality`` or ``NonPos``; CVXPY has no
+    type hints, and this module does not import it)."""
     kind = type(c).__name__
     if kind in ("Equality", "Zero"):
         e = c.expr if kind == "Equality" else c.args[0]

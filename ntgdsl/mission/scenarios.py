@@ -1,0 +1,115 @@
+"""Standard multi-robot stress missions, generated for any team size.
+
+Two scenarios that multi-robot planners are measured on, as validated :class:`Mission` objects
+(``mission.text`` holds their TOML, so they can be written out and solved with ``ntg solve``):
+
+* :func:`swap` -- the antipodal swap: N robots evenly on a circle, each must reach the opposite
+  point, so everyone crosses the centre at once.
+* :func:`crossings` -- random crossings: robots enter a square from its west and south edges and
+  each visits two random targets inside it, with ``before`` relations between random pairs.
+
+Both use single integrators with ``|u_x|, |u_y| <= 10`` [m/s] and a separation of 3 [m].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ntgdsl.mission.loading import loads_mission
+from ntgdsl.mission.schema import Mission
+
+
+def _toml(
+    name: str,
+    description: str,
+    separation: float,
+    targets: list[tuple[str, float, float, float]],
+    robots: list[tuple[str, float, float, list[tuple[str, str, float]]]],
+    relations: list[tuple[str, str, str]],
+    max_iterations: int = 200,
+) -> str:
+    out = [
+        f'[mission]\nname = "{name}"\ndescription = "{description}"\nseparation = {separation!r}\n',
+        f"[solver]\nmax_iterations = {max_iterations}\n",
+    ]
+    for tn, x, y, r in targets:
+        out.append(f'[[targets]]\nname = "{tn}"\nposition = [{x:.4f}, {y:.4f}]\nradius = {r!r}\n')
+    for rn, x, y, acts in robots:
+        body = ",\n".join(f'  {{ name = "{an}", target = "{tg}", min_duration = {d!r} }}' for an, tg, d in acts)
+        out.append(
+            f'[[robots]]\nname = "{rn}"\nstart = [{x:.4f}, {y:.4f}]\nmax_input = [10.0, 10.0]\n'
+            f"activities = [\n{body},\n]\n"
+        )
+    for a, rel, b in relations:
+        out.append(f'[[relations]]\nfirst = "{a}"\nrelation = "{rel}"\nsecond = "{b}"\n')
+    return "\n".join(out)
+
+
+def swap(n: int, separation: float = 3.0, hold: float = 1.0) -> Mission:
+    """The antipodal swap of ``n`` robots.
+
+    Robot i starts at angle 2 pi i / n on a circle of radius max(30, 2.5 n) [m] around the
+    origin and must reach the opposite point (a target of radius 1 [m]) and hold there for
+    ``hold`` [s]; the robots keep ``separation`` [m] apart.
+    """
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    R = max(30.0, 2.5 * n)
+    targets, robots = [], []
+    for i in range(n):
+        a = 2 * math.pi * i / n
+        targets.append((f"g{i}", -R * math.cos(a), -R * math.sin(a), 1.0))
+        robots.append((f"r{i}", R * math.cos(a), R * math.sin(a), [("goal", f"g{i}", hold)]))
+    text = _toml(
+        f"swap_{n}", f"antipodal swap of {n} robots on a circle of radius {R:g} m", separation, targets, robots, []
+    )
+    return loads_mission(text, source=f"<swap_{n}>")
+
+
+def crossings(n: int, seed: int = 0, separation: float = 3.0, hold: float = 1.0) -> Mission:
+    """Random crossings of ``n`` robots in a square of side 40 + 20 sqrt(n) [m].
+
+    Robots ``r0, r2, ...`` start evenly on the west edge, ``r1, r3, ...`` on the south edge; each
+    visits two targets (radius 2 [m], ``hold`` [s] each) drawn at random in the square's inner
+    70 % at least 2 radii + separation + 1 [m] apart, so no two robots are forced into one place;
+    ``n // 2`` random pairs (a, b) get ``a.v1 before b.v2``. The same ``seed`` gives the same mission.
+    """
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    rng = np.random.default_rng(seed)
+    side = 40.0 + 20.0 * math.sqrt(n)
+    radius = 2.0
+    gap = 2 * radius + separation + 1.0
+    points: list[np.ndarray] = []
+    while len(points) < 2 * n:
+        for _ in range(10_000):
+            p = rng.uniform(0.15 * side, 0.85 * side, 2)
+            if all(np.hypot(*(p - q)) >= gap for q in points):
+                points.append(p)
+                break
+        else:  # the square is full: start over with a fresh draw (never seen at the default sizes)
+            points = []
+    west = [i for i in range(n) if i % 2 == 0]
+    south = [i for i in range(n) if i % 2 == 1]
+    starts = {}
+    for edge, members in ((0, west), (1, south)):
+        for k, i in enumerate(members):
+            s = side * (k + 1) / (len(members) + 1)
+            starts[i] = (0.0, s) if edge == 0 else (s, 0.0)
+    targets = [(f"t{k}", float(p[0]), float(p[1]), radius) for k, p in enumerate(points)]
+    robots = [(f"r{i}", *starts[i], [("v1", f"t{2 * i}", hold), ("v2", f"t{2 * i + 1}", hold)]) for i in range(n)]
+    relations = []
+    for _ in range(n // 2):
+        a, b = rng.choice(n, 2, replace=False)
+        relations.append((f"r{a}.v1", "before", f"r{b}.v2"))
+    text = _toml(
+        f"crossings_{n}_s{seed}",
+        f"{n} robots crossing a {side:.0f} m square (seed {seed})",
+        separation,
+        targets,
+        robots,
+        relations,
+    )
+    return loads_mission(text, source=f"<crossings_{n}_s{seed}>")

@@ -1,0 +1,118 @@
+"""Keep-out zones, for every robot at all times."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from ntgdsl.transcription.bspline import SplineBasis
+from ntgdsl.transcription.discretization import Discretization
+from ntgdsl.transcription.terms.base import REFINE, Linearization, StepBox, Term, segment_rows, segment_time
+
+
+@lru_cache(maxsize=256)
+def _grid(basis: SplineBasis, M: int, refined: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A segment's samples: tau (M regular, refined geometrically after tau = 0 for a robot's first segment),
+    the half of the larger gap next to each, and the basis values there (a (len, p) array). Shared: not to be
+    written to."""
+    tau = np.linspace(0.0, 1.0, M)
+    if refined:
+        tau = np.concatenate([[0.0], tau[1] * 2.0 ** -np.arange(REFINE, 0, -1), tau[1:]])  # 1/2**REFINE ... 1/2
+    gaps = np.diff(tau)
+    half_gap = np.maximum(np.concatenate(([0.0], gaps)), np.concatenate((gaps, [0.0]))) / 2
+    out = tau, half_gap, basis.collocation(tau, 0).toarray()
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+class KeepOutTerm(Term):
+    r"""``R_z + kappa T_g - |p_g(tau_q) - z| <= 0`` at M samples tau_q of every segment g.
+
+    The robot moves at most at its speed bound v, so a sample whose neighbours lie
+    (in tau) h_l and h_r away covers the times within half a gap of it with the
+    margin ``kappa_q T_g``, ``kappa_q = v max(h_l, h_r) / 2``: the constraint then
+    holds *between* samples as well. Samples are regular, 1 / (M - 1) apart, except
+    towards tau = 0 of a robot's first segment, where the position is fixed (its
+    start): there the grid is refined geometrically (REFINE halvings), so that a
+    robot starting just outside a zone is not held to a full sampling margin at a
+    point it cannot move. The linearization is the half-plane tangent to the
+    inflated circle through the current point's direction (a convex inner
+    approximation). A parked robot sits at tau = 1 of its last segment, a sample.
+    """
+
+    kind: str = "keep_out"
+
+    def __init__(self, tr: Discretization) -> None:
+        super().__init__(tr)
+        s_ = tr.mission.solver
+        zones = tr.mission.zones
+        G = tr.timeline.n_segments
+        # samples per segment: at least samples_per_segment, and about separation_rate per second of the
+        # segment's expected duration (1.5 x its lower bound), so the margin stays small on long segments
+        lo = tr.network.min_duration
+        M = np.maximum(s_.samples_per_segment, np.ceil(s_.separation_rate * 1.5 * lo).astype(int) + 1)
+        grids = [_grid(tr.basis, int(M[g]), seg.index == 0) for g, seg in enumerate(tr.timeline.segments)]
+        Ks = sum(len(t) for t, _, _ in grids)
+        g_s = np.repeat(np.arange(G), [len(t) for t, _, _ in grids]) if G else np.zeros(0, int)
+        tau_s = np.concatenate([t for t, _, _ in grids]) if G else np.zeros(0)
+        half_gap = np.concatenate([h for _, h, _ in grids]) if G else np.zeros(0)
+        p = tr.basis.n_coefficients
+        self._blocks = [B for _, _, B in grids]
+        self._Bs = np.concatenate(self._blocks) if G else np.zeros((0, p))  # basis values at every sample
+        # row id = sample * Z + zone
+        Z = len(zones)
+        self._Z = Z
+        self.g = np.repeat(g_s, Z)
+        self.z = np.tile(np.arange(Z), Ks)
+        self.tau = np.repeat(tau_s, Z)
+        self.center = np.array([zn.center for zn in zones]).reshape(-1, 2)
+        # each robot keeps its own safety radius r_S from the zone boundary
+        r_s = np.array([tr.mission.robots[s.robot_index].safety_radius for s in tr.timeline.segments])
+        self.R = np.array([zn.radius for zn in zones])[self.z] + r_s[self.g]
+        speed = tr.speed[[s.robot_index for s in tr.timeline.segments]] if G else np.zeros(0)
+        self.kappa = speed[self.g] * np.repeat(half_gap, Z) if G else np.zeros(0)
+        self.ids = np.arange(len(self.g))
+        self._last_positions: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _positions(self, v: np.ndarray) -> np.ndarray:
+        """(samples, 2) positions [m] of every sample at v, segment by segment; the last v's are kept (the merit and
+        then the QP's rows read one iterate)."""
+        if self._last_positions is None or not np.array_equal(self._last_positions[0], v):
+            C = self.tr.layout.coefficients(v)
+            pos = np.concatenate([B @ C[g].T for g, B in enumerate(self._blocks)]) if self._blocks else np.zeros((0, 2))
+            self._last_positions = (np.array(v, dtype=float), pos)
+        return self._last_positions[1]
+
+    def _geom(self, v: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        g, z = self.g[ids], self.z[ids]
+        d = self._positions(v)[ids // self._Z] - self.center[z]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        T = v[self.tr.layout.T_slice][g]
+        val = self.R[ids] + self.kappa[ids] * T - dist
+        nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
+        return g, ids, val, nrm
+
+    def values(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if not len(self.ids):
+            return self.ids, np.zeros(0)
+        return self.ids, self._geom(v, self.ids)[2]
+
+    def linearize(self, v: np.ndarray, ids: np.ndarray, box: StepBox | None = None) -> Linearization:
+        g, rid, val, nrm = self._geom(v, ids)
+        B = self._Bs[rid // self._Z]
+        # only the k basis functions alive at the sample carry entries
+        return segment_rows(self.tr, ids, val, g, -nrm[:, :1] * B, -nrm[:, 1:] * B, self.kappa[rid], B != 0)
+
+    def describe(self, v: np.ndarray, row_id: int, value: float) -> str:
+        s = self.tr.timeline.segments[self.g[row_id]]
+        zone = self.tr.mission.zones[self.z[row_id]]
+        t = float(segment_time(self.tr, v, s.gid, self.tau[row_id]))
+        r_s = self.R[row_id] - zone.radius
+        margin = self.kappa[row_id] * v[self.tr.layout.T_slice][s.gid]
+        dist = self.R[row_id] + margin - value
+        return (
+            f"keep-out: {s.robot} in {s.name} at t = {t:.2f} s: {dist:.3g} m from the centre of zone "
+            f"'{zone.name}' < radius {zone.radius:g} m + safety_radius {r_s:g} m + {margin:.2g} m sampling margin"
+        )
