@@ -1,98 +1,230 @@
-"""How the solver scales with the team: antipodal swaps and random crossings of N robots.
+"""The scale benchmark: how the solver does as the team grows, on instances no parameter was tuned on.
 
-Usage: python benchmarks/bench_scale.py [--swap 4,8,16,32,64] [--crossings 8,16,32] [--seed 1]
-                                        [--backend piqp] [--repeats 1]
+Usage: python benchmarks/bench_scale.py [--swap 8,16,32,64] [--crossings 16,32] [--seeds 1-10] [--grid 16]
+                                        [--formation 16,64] [--backend piqp] [--plot docs/figures/scale.png]
+                                        [--json out.json]
 
-Scenarios from :mod:`ntgdsl.mission.scenarios`: ``swap(N)`` (N robots on a circle, each to the opposite
-point: everyone crosses the centre) and ``crossings(N, seed)`` (robots enter a square from two edges,
-two visits each, ``before`` relations between random pairs). For each N it prints the NLP size, the
-robot pairs (all, and those the separation's broad phase keeps at the final plan), the rows of the
-largest QP, SQP iterations and rejected steps, the wall time (median over ``--repeats``, imports and
-mission generation excluded), the share spent inside the QP solver, the cost and the independent
-checker's largest violation. Figures only: no targets are asserted here.
+Instances from :mod:`ntgdsl.mission.scenarios`: ``swap(N)`` (N robots on a circle, each to the opposite point:
+everyone crosses the centre), ``crossings(N, seed)`` (robots enter a square from two edges and visit two
+random targets each; every seed a different instance), ``grid_swap(N)`` (a grid, each robot to its mirror
+point) and ``formation_change(N)`` (a line abreast into a circle). Each instance is solved once in a fresh
+worker process (so its peak resident memory is its own: the figure includes the interpreter and the imported
+libraries, about 100 MB) and checked by the independent verifier. The paper mission is timed in the same run (median of
+five solves before the instances and five after) and every time is also given as a multiple of it: this
+machine is shared and noisy, and the ratio is what compares between runs.
+
+Per instance: robots, SQP iterations, rejected steps, largest QP (rows), wall time [s] and its ratio to the
+paper mission, the QP backend's share of it, cost, verified, peak memory [MB]. Per group (swap, or crossings of
+one N): median and worst iterations and time ratio. ``--plot`` saves wall time against N on log-log axes.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import multiprocessing as mp
+import resource
 import statistics
 import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
-import numpy as np
 from rich.console import Console
 from rich.table import Table
 
 import ntgdsl
 from ntgdsl.mission import scenarios
-from ntgdsl.transcription.terms import SeparationTerm
 from ntgdsl.verify import verify
 
-_BIG = 10_000_000
+PAPER = Path(__file__).resolve().parents[1] / "missions" / "lian_murray_2003.toml"
 
 
-def row(name: str, mission: ntgdsl.Mission, backend: str, repeats: int) -> list[str]:
-    """One table row: solve ``repeats`` times, report the last solve and the median wall time."""
-    times, sol = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        sol = ntgdsl.solve(mission, backend)
-        times.append(time.perf_counter() - t0)
-    tr, h = sol.transcription, sol.result.history
-    n = len(mission.robots)
-    sep = next((t for t in tr.terms if isinstance(t, SeparationTerm)), None)
-    near = len(np.unique(sep.values(sol.v)[0] // _BIG)) if sep is not None else 0
-    share = sol.result.qp_time / sol.solve_time if sol.solve_time else 0.0
-    return [
+@dataclass
+class Outcome:
+    """One instance's figures."""
+
+    group: str
+    name: str
+    robots: int
+    status: str
+    iterations: int
+    rejected: int
+    rows: int
+    wall: float
+    qp_share: float
+    cost: float
+    verified: bool
+    peak_mb: float
+
+
+def _solve(spec: tuple[str, str, int, int, str]) -> Outcome:
+    """In a fresh process: build the instance, solve it, verify it; its figures."""
+    group, name, n, seed, backend = spec
+    kind = group.split()[0]
+    mission = (
+        scenarios.swap(n)
+        if kind == "swap"
+        else scenarios.grid_swap(n)
+        if kind == "grid"
+        else scenarios.formation_change(n)
+        if kind == "formation"
+        else scenarios.crossings(n, seed)
+    )
+    t0 = time.perf_counter()
+    sol = ntgdsl.solve(mission, backend)
+    wall = time.perf_counter() - t0
+    h = sol.result.history
+    return Outcome(
+        group,
         name,
-        str(tr.layout.n),
-        str(n * (n - 1) // 2),
-        str(near),
-        str(max((i.rows for i in h), default=0)),
+        n,
         sol.status.value,
-        str(sol.iterations),
-        str(sum(not (i.accepted or i.stopped) for i in h)),
-        f"{statistics.median(times):.2f}",
-        f"{share:.0%}",
-        f"{sol.cost:.1f}",
-        f"{verify(sol).max_violation:.1e}",
-    ]
+        sol.iterations,
+        sum(not (i.accepted or i.stopped) for i in h),
+        max((i.rows for i in h), default=0),
+        wall,
+        sol.result.qp_time / wall if wall else 0.0,
+        sol.cost,
+        sol.converged and verify(sol).ok,
+        resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    )
+
+
+def paper_time(backend: str, runs: int = 5) -> float:
+    """Median wall time [s] of the paper mission's solve (after one warm-up)."""
+    mission = ntgdsl.load_mission(PAPER)
+    ntgdsl.solve(mission, backend)
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        ntgdsl.solve(mission, backend)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _ints(text: str) -> list[int]:
+    """``"8,16"`` or ``"1-10"`` (or a mix) as integers."""
+    out: list[int] = []
+    for part in filter(None, text.split(",")):
+        lo, _, hi = part.partition("-")
+        out += list(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
+def specs(args: argparse.Namespace) -> list[tuple[str, str, int, int, str]]:
+    """Every instance to run, as (group, name, robots, seed, backend)."""
+    out = [(f"swap {n}", f"swap {n}", n, 0, args.backend) for n in _ints(args.swap)]
+    out += [(f"grid {n}", f"grid swap {n}", n, 0, args.backend) for n in _ints(args.grid)]
+    out += [(f"formation {n}", f"formation change {n}", n, 0, args.backend) for n in _ints(args.formation)]
+    for n in _ints(args.crossings):
+        out += [(f"crossings {n}", f"crossings {n} s{s}", n, s, args.backend) for s in _ints(args.seeds)]
+    return out
+
+
+def table(outcomes: list[Outcome], paper: float) -> Table:
+    """One row per instance."""
+    t = Table(title=f"instances (paper mission {paper * 1e3:.0f} ms in the same run)")
+    cols = ("instance", "N", "status", "SQP it", "rejected", "rows", "wall \\[s]", "x paper", "QP", "cost", "ok", "MB")
+    for col in cols:
+        t.add_column(col, justify="left" if col in ("instance", "status") else "right")
+    for o in outcomes:
+        t.add_row(
+            o.name,
+            str(o.robots),
+            o.status,
+            str(o.iterations),
+            str(o.rejected),
+            str(o.rows),
+            f"{o.wall:.2f}",
+            f"{o.wall / paper:.0f}",
+            f"{o.qp_share:.0%}",
+            f"{o.cost:.1f}",
+            "yes" if o.verified else "NO",
+            f"{o.peak_mb:.0f}",
+        )
+    return t
+
+
+def summary(outcomes: list[Outcome], paper: float) -> Table:
+    """Median and worst per group."""
+    t = Table(title="per group: median / worst")
+    for col in ("group", "instances", "verified", "SQP it", "x paper", "wall \\[s]", "peak MB"):
+        t.add_column(col, justify="left" if col == "group" else "right")
+    groups: dict[str, list[Outcome]] = {}
+    for o in outcomes:
+        groups.setdefault(o.group, []).append(o)
+    for g, os_ in groups.items():
+        its, ratio, wall = [o.iterations for o in os_], [o.wall / paper for o in os_], [o.wall for o in os_]
+        t.add_row(
+            g,
+            str(len(os_)),
+            f"{sum(o.verified for o in os_)}/{len(os_)}",
+            f"{statistics.median(its):g} / {max(its)}",
+            f"{statistics.median(ratio):.0f} / {max(ratio):.0f}",
+            f"{statistics.median(wall):.2f} / {max(wall):.2f}",
+            f"{max(o.peak_mb for o in os_):.0f}",
+        )
+    return t
+
+
+def plot(outcomes: list[Outcome], path: Path) -> None:
+    """Wall time against N on log-log axes, one series per kind of instance (median over seeds)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
+    for kind in ("swap", "crossings", "grid", "formation"):
+        by_n: dict[int, list[float]] = {}
+        for o in outcomes:
+            if o.group.startswith(kind):
+                by_n.setdefault(o.robots, []).append(o.wall)
+        if by_n:
+            ns = sorted(by_n)
+            ax.loglog(ns, [statistics.median(by_n[n]) for n in ns], "o-", label=f"{kind} (median)")
+    ns_all = sorted({o.robots for o in outcomes})
+    ax.set_xticks(ns_all, [str(n) for n in ns_all])
+    ax.minorticks_off()
+    ax.set_xlabel("robots N")
+    ax.set_ylabel("wall time [s]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    tmp.replace(path)
+    plt.close(fig)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--swap", default="4,8,16,32,64")
-    ap.add_argument("--crossings", default="8,16,32")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--swap", default="8,16,32,64")
+    ap.add_argument("--crossings", default="16,32")
+    ap.add_argument("--grid", default="16", help="grid swaps of these sizes")
+    ap.add_argument("--formation", default="16,64", help="formation changes of these sizes")
+    ap.add_argument("--seeds", default="1-10")
     ap.add_argument("--backend", default="piqp")
-    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--plot", type=Path, default=None, help="save wall time against N (log-log) here")
+    ap.add_argument("--json", type=Path, default=None, help="write every instance's figures here")
     args = ap.parse_args()
-    table = Table(title=f"ntg scaling with the team ({args.backend}, median of {args.repeats})")
-    for col in (
-        "scenario",
-        "variables",
-        "pairs",
-        "pairs near",
-        "largest QP rows",
-        "status",
-        "SQP it",
-        "rejected",
-        "wall [s]",
-        "QP share",
-        "cost",
-        "max violation",
-    ):
-        table.add_column(col, justify="left" if col in ("scenario", "status") else "right")
-    console = Console(width=200)
-    cases = [(f"swap {n}", scenarios.swap(int(n))) for n in args.swap.split(",") if n]
-    cases += [
-        (f"crossings {n} (seed {args.seed})", scenarios.crossings(int(n), args.seed))
-        for n in args.crossings.split(",")
-        if n
-    ]
-    for name, mission in cases:
-        table.add_row(*row(name, mission, args.backend, args.repeats))
-        console.log(f"{name} done")
-    console.print(table)
+    console = Console(width=160)
+    before = paper_time(args.backend)
+    outcomes = []
+    ctx = mp.get_context("spawn")
+    for spec in specs(args):
+        with ctx.Pool(1, maxtasksperchild=1) as pool:
+            o = pool.apply(_solve, (spec,))
+        outcomes.append(o)
+        console.log(f"{o.name}: {o.status}, {o.iterations} it, {o.wall:.2f} s, {o.peak_mb:.0f} MB")
+    paper = 0.5 * (before + paper_time(args.backend))
+    console.print(table(outcomes, paper))
+    console.print(summary(outcomes, paper))
+    console.print(f"paper mission: {before * 1e3:.0f} ms before the instances, {paper * 1e3:.0f} ms on average")
+    if args.plot is not None:
+        plot(outcomes, args.plot)
+    if args.json is not None:
+        args.json.write_text(json.dumps({"paper_s": paper, "instances": [asdict(o) for o in outcomes]}, indent=1))
 
 
 if __name__ == "__main__":

@@ -7,8 +7,12 @@ Two scenarios that multi-robot planners are measured on, as validated :class:`Mi
   point, so everyone crosses the centre at once.
 * :func:`crossings` -- random crossings: robots enter a square from its west and south edges and
   each visits two random targets inside it, with ``before`` relations between random pairs.
+* :func:`grid_swap` -- N robots on a square grid, each to the grid point mirrored through the centre: rows
+  and columns cross at once, in lanes one grid step apart.
+* :func:`formation_change` -- N robots in a line abreast change into a circle ahead of them, each to the
+  circle point of its rank (no two paths need cross, but neighbours crowd in the middle).
 
-Both use single integrators with ``|u_x|, |u_y| <= 10`` [m/s] and a separation of 3 [m].
+All use single integrators with ``|u_x|, |u_y| <= 10`` [m/s] and a separation of 3 [m].
 """
 
 from __future__ import annotations
@@ -113,3 +117,54 @@ def crossings(n: int, seed: int = 0, separation: float = 3.0, hold: float = 1.0)
         relations,
     )
     return loads_mission(text, source=f"<crossings_{n}_s{seed}>")
+
+
+def grid_swap(n: int, spacing: float = 8.0, separation: float = 3.0, hold: float = 1.0) -> Mission:
+    """``n`` robots on a square grid (``ceil(sqrt(n))`` per row, ``spacing`` [m] apart), each to the grid point
+    mirrored through the grid's centre (targets of radius 1 [m], ``hold`` [s]); an odd centre robot stays."""
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    side = math.ceil(math.sqrt(n))
+    cells = [(i % side, i // side) for i in range(n)]
+    cx = (side - 1) / 2.0
+    cy = (max(c[1] for c in cells)) / 2.0
+    targets, robots = [], []
+    for i, (a, b) in enumerate(cells):
+        x, y = spacing * (a - cx), spacing * (b - cy)
+        targets.append((f"g{i}", -x, -y, 1.0))
+        robots.append((f"r{i}", x, y, [("goal", f"g{i}", hold)]))
+    text = _toml(
+        f"grid_swap_{n}",
+        f"{n} robots on a {side}-wide grid, {spacing:g} m apart, each to its mirror point",
+        separation,
+        targets,
+        robots,
+        [],
+    )
+    return loads_mission(text, source=f"<grid_swap_{n}>")
+
+
+def formation_change(n: int, separation: float = 3.0, hold: float = 1.0) -> Mission:
+    """``n`` robots in a line abreast along y = 0 (``2 separation`` [m] apart) change into a circle of
+    circumference ``2.5 separation n`` [m] centred ahead of them at y = 40 + the circle's radius; robot i of
+    the line takes the i-th circle point counted clockwise from its west end (targets of radius 1 [m])."""
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    step = 2.0 * separation
+    R = max(2.5 * separation * n / (2 * math.pi), 2.0 * separation)
+    cy = 40.0 + R
+    targets, robots = [], []
+    for i in range(n):
+        x0 = step * (i - (n - 1) / 2.0)
+        a = math.pi - 2 * math.pi * (i + 0.5) / n  # from the west, clockwise
+        targets.append((f"f{i}", R * math.cos(a), cy + R * math.sin(a), 1.0))
+        robots.append((f"r{i}", x0, 0.0, [("slot", f"f{i}", hold)]))
+    text = _toml(
+        f"formation_change_{n}",
+        f"{n} robots from a line abreast into a circle of radius {R:.1f} m",
+        separation,
+        targets,
+        robots,
+        [],
+    )
+    return loads_mission(text, source=f"<formation_change_{n}>")

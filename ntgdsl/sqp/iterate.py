@@ -69,6 +69,9 @@ class Iterate:
     """Unusable QPs in a row."""
     progress: list[tuple[float, bool]] = field(default_factory=list)
     """(merit, feasible) after each accepted step since the last reset: the stall test's record."""
+    timing_floor: float = 0.0
+    """Least timing allowance from now on: 0 until a step is rejected for a poor model, then
+    :attr:`ntgdsl.sqp.trust_region.Sqp.timing_floor`."""
     polishing: bool = False
     """The end game: every step is modelled with the whole timing allowance, so lands feasible."""
     status: Status = Status.ITERATION_LIMIT

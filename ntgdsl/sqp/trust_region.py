@@ -8,9 +8,9 @@ nonlinear row feasible.
 A block's model may depend on the trust region (:class:`~ntgdsl.sqp.problem.StepBox`): the
 separation rows carry a *timing allowance* (how far another robot may move when the two samples'
 clocks drift apart; 1 = its whole speed bound, a convex inner approximation for any step; 0 = the
-exact first-order model). It starts at 1, falls by 4x after every good step (to 0 below 1/64) and
-rises to at least 1/16 after a step rejected for a poor model, so large early steps cannot collide
-robots whose crossing times they moved, and the end game converges like SQP.
+exact first-order model). It starts at 1, falls by 4x after every good step (to 0 below 1/64; no lower
+than 1/64 once a step was rejected for a poor model) and rises to at least 1/16 after such a step, so large
+early steps cannot collide robots whose crossing times they moved, and the end game converges like SQP.
 
 When a step would be rejected, a second-order correction re-solves the same QP with the
 constraint values taken at the trial point (Nocedal & Wright, sec. 18.3), which keeps
@@ -66,8 +66,11 @@ class Sqp:
     eta_good = 0.75
     polish_above = 1e-3
     """A converged plan whose largest violation exceeds this fraction of the feasibility tolerance (1e-7 m
-    at the default) gets one exact :meth:`polish` step."""
+    at the default) gets one exact polish step (:meth:`ntgdsl.sqp.projection.Projection.polish`)."""
     stall_steps = 3
+    timing_floor = 1.0 / 64.0
+    """The least timing allowance once a step was rejected for a poor model: at 0 the radius doubled into the
+    same rejection every third step (32 crossing robots: worst 80 -> 56 iterations)."""
     """Accepted steps over which the stall test measures progress."""
     negligible = 1e-3
     """A QP at a feasible iterate whose step would decrease the merit by less than this fraction of the stopping
@@ -139,10 +142,6 @@ class Sqp:
         """Closest point to v0 on the linear rows (:meth:`ntgdsl.sqp.projection.Projection.project`)."""
         return self.projection.project(v0, backend)
 
-    def polish(self, v: np.ndarray, vals: Values) -> np.ndarray:
-        """v exactly on its near-active rows, if more feasible (:meth:`ntgdsl.sqp.projection.Projection.polish`)."""
-        return self.projection.polish(v, vals)
-
     def solve_qp(self, backend: QPBackend, qp: QP, x0: np.ndarray | None) -> tuple[QPResult, np.ndarray | None]:
         """Solve ``qp`` in scaled variables (:meth:`ntgdsl.sqp.qp_model.QPModel.solve`)."""
         return self.model.solve(backend, qp, x0)
@@ -150,10 +149,8 @@ class Sqp:
     @property
     def stalled_message(self) -> str:
         """The status message of a plan the stall test called converged."""
-        return (
-            f"converged: the cost fell by less than {self.stall_tolerance:g} (relative) over the last "
-            f"{self.stall_steps} steps"
-        )
+        tol, steps = self.stall_tolerance, self.stall_steps
+        return f"converged: the cost fell by less than {tol:g} (relative) over the last {steps} steps"
 
     # --------------------------------------------------------------- main loop
     def solve(self, v0: np.ndarray, on_iteration: Callable[[Iteration], None] | None = None) -> SqpResult:
@@ -392,6 +389,9 @@ class Sqp:
             self.timing = self.timing / 4.0 if self.timing > 1.0 / 64.0 else 0.0
         elif not accepted and not trial.new_rows:
             self.timing = min(1.0, max(4.0 * self.timing, 1.0 / 16.0))
+            it.timing_floor = self.timing_floor
+        if not it.polishing:
+            self.timing = max(self.timing, it.timing_floor)
         if accepted:
             it.v, it.phi, it.J, it.V, it.vals = trial.v, trial.phi, trial.J, trial.V, trial.vals
             it.x_prev, it.last_d = trial.x_scaled, trial.d
@@ -451,7 +451,7 @@ class Sqp:
             # onto the rows' linearizations mends that to second order (the cost moves by the same
             # mm; 24-robot swap: 23 -> 21 iterations, same cost); where it does not, polish with the
             # conservative model, whose steps keep every modelled row
-            v_p = self.polish(it.v, it.vals)
+            v_p = self.projection.polish(it.v, it.vals)
             if v_p is not it.v:
                 phi_p, J_p, V_p, vals_p = self.merit(v_p, it.mu, it.radius)
                 if max(
@@ -470,7 +470,7 @@ class Sqp:
         vals = self.violation_terms(v, 0.0)  # the rows near active: the polish's and the report's (usually cached)
         worst_now = max(self.max_violation(vals), self.problem.linear_violation(v))
         if status is Status.CONVERGED and worst_now > self.polish_above * self.feasibility_tolerance:
-            v = self.polish(v, vals)
+            v = self.projection.polish(v, vals)
             vals = self.violation_terms(v, 0.0)
         tol = self.feasibility_tolerance
         worst = self.merit_of.worst_rows(v, vals, tol)

@@ -43,6 +43,39 @@ def test_swap_and_crossings_are_what_they_say() -> None:
         scenarios.swap(0)
 
 
+@pytest.mark.parametrize("n", [1, 4, 7, 16])
+def test_grid_swap_sends_every_robot_to_its_mirror_point(n: int) -> None:
+    """grid_swap(n): n robots on grid points ``spacing`` apart (no two closer), each target the start mirrored
+    through the starts' centre, so the targets are the starts' set again."""
+    m = scenarios.grid_swap(n, spacing=8.0)
+    starts = np.array([r.start for r in m.robots])
+    goals = np.array([m.target(r.activities[0].target).position for r in m.robots])
+    assert len(m.robots) == n
+    centre = 0.5 * (starts.min(axis=0) + starts.max(axis=0))
+    np.testing.assert_allclose(goals, 2 * centre - starts, atol=1e-3)
+    if n > 1:
+        d = np.hypot(*(starts[:, None] - starts[None]).transpose(2, 0, 1))
+        assert d[~np.eye(n, dtype=bool)].min() == pytest.approx(8.0, abs=1e-3)
+    with pytest.raises(ValueError, match="n must be >= 1"):
+        scenarios.grid_swap(0)
+
+
+@pytest.mark.parametrize("n", [2, 5, 12])
+def test_formation_change_goes_from_a_line_to_a_circle(n: int) -> None:
+    """formation_change(n): starts on y = 0, 2 separations apart; targets evenly on one circle ahead (all
+    at y >= 40 m), no two closer than the separation."""
+    m = scenarios.formation_change(n)
+    sep = m.mission.separation
+    starts = np.array([r.start for r in m.robots])
+    goals = np.array([m.target(r.activities[0].target).position for r in m.robots])
+    assert np.all(starts[:, 1] == 0.0) and np.allclose(np.diff(starts[:, 0]), 2 * sep)
+    radii = np.hypot(*(goals - goals.mean(axis=0)).T)  # evenly spaced: their mean is the centre
+    assert np.ptp(radii) < 2e-4  # the TOML holds 4 decimals
+    assert np.all(goals[:, 1] >= 40.0 - 1e-9)
+    gaps = np.hypot(*(goals[:, None] - goals[None]).transpose(2, 0, 1))[~np.eye(n, dtype=bool)]
+    assert gaps.min() >= sep
+
+
 def test_eight_robot_swap_converges_in_few_iterations() -> None:
     """Eight robots crossing the centre at once: converged, verified at every instant, in at most 25 SQP
     iterations (78 for 16 robots and 127 for 32 before the separation's timing model)."""

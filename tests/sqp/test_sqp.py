@@ -11,8 +11,11 @@ from typer.testing import CliRunner
 
 import ntgdsl
 from cli.main import app
+from ntgdsl.mission import scenarios
 from ntgdsl.sqp.backends import make_backend
+from ntgdsl.sqp.iterate import Iterate, Trial
 from ntgdsl.sqp.qp import QPStatus
+from ntgdsl.sqp.result import Status
 from ntgdsl.sqp.trust_region import Sqp
 from ntgdsl.transcription.initial_guess import initial_guess
 
@@ -456,3 +459,23 @@ def test_a_negligible_qp_step_ends_the_sqp_at_its_iterate(paper_mission_path, mo
     assert [it.stopped for it in again.result.history] == [True]
     assert again.converged and np.array_equal(again.result.v, sol.result.v)
     assert verify(again).ok
+
+
+def test_the_timing_allowance_keeps_its_floor_after_a_model_rejection() -> None:
+    """Once a step is rejected for a poor model (no unseen rows), the separation's timing allowance never falls
+    back to 0 (the exact first-order model) before the end game, while before that first rejection it does."""
+    seen: list[tuple[bool, float, bool]] = []  # (a model rejection happened before, timing after, polishing)
+
+    class Watched(Sqp):
+        def _take(self, it: Iterate, trial: Trial, step: float) -> bool:
+            before = it.timing_floor > 0
+            accepted = super()._take(it, trial, step)
+            seen.append((before, self.timing, it.polishing))
+            return accepted
+
+    tr = ntgdsl.transcribe(scenarios.crossings(8, 1))
+    res = Watched(tr, make_backend("piqp")).solve(initial_guess(tr))
+    assert res.status is Status.CONVERGED
+    after = [t for rejected, t, polishing in seen if rejected and not polishing]
+    assert after, "the instance has a model rejection"
+    assert min(after) >= Sqp.timing_floor
