@@ -66,7 +66,8 @@ class QP:
         return float(np.abs(self.P_full() @ x + self.q + self.A.T @ y + z).max())
 
     def scaled(self, col: np.ndarray) -> tuple[QP, np.ndarray]:
-        """The same QP in the variables ``x / col``, each row divided by its largest entry then.
+        """The same QP in the variables ``x / col``, each row divided by its largest entry then (a row whose
+        largest entry is below 1e-8 becomes a zero row).
 
         Returns (the scaled QP, the row factors r: row i was multiplied by r_i). With ``col`` in the
         problem's own units (lengths by the mission's length scale) the scaled QP is the same for a
@@ -79,6 +80,13 @@ class QP:
         A.data = A.data * np.repeat(col, np.diff(A.indptr))  # A C
         big = np.zeros(A.shape[0])
         np.maximum.at(big, A.indices, np.abs(A.data))
+        # a row that no step moves by 1e-8 per unit (a gradient at its zero: 5e-24) is a zero row; divided by its
+        # largest entry, its bounds grew to 1e23 and stalled the backend (rows of missions: 0.07 and more)
+        flat = (big > 0) & (big < 1e-8)
+        if flat.any():
+            A.data[flat[A.indices]] = 0.0
+            A.eliminate_zeros()
+            big[flat] = 0.0
         row = np.where(big > 0, 1.0 / np.where(big > 0, big, 1.0), 1.0)
         A.data = A.data * row[A.indices]  # R A C
         return QP(P, self.q * col, A, self.l * row, self.u * row, self.lb / col, self.ub / col), row

@@ -62,8 +62,8 @@ class Sqp:
 
     mu_max = 1e5
     """Largest penalty weight, as a multiple of the initial one."""
-    eta_accept = 0.1
-    eta_good = 0.75
+    eta_accept, eta_good = 0.1, 0.75
+    """Ratios of actual to predicted decrease above which a step is accepted, and counts as good."""
     polish_above = 1e-3
     """A converged plan whose largest violation exceeds this fraction of the feasibility tolerance (1e-7 m
     at the default) gets one exact polish step (:meth:`ntgdsl.sqp.projection.Projection.polish`)."""
@@ -308,7 +308,8 @@ class Sqp:
         predicted = it.phi - self._model_merit(it, qp, rows, g, d)
         step = float(np.max(np.abs(d) / self.model.scale)) if n else 0.0
         if (
-            predicted <= self.negligible * s.tolerance * max(1.0, abs(it.phi))
+            res.status is not QPStatus.MAX_ITER  # a QP stopped at its iteration limit certifies nothing
+            and predicted <= self.negligible * s.tolerance * max(1.0, abs(it.phi))
             and max(self.max_violation(it.vals), self.problem.linear_violation(it.v)) <= self.feasibility_tolerance
         ):
             # the QP finds nothing worth a step at a feasible iterate: v is the solution (the trial's merit

@@ -194,12 +194,12 @@ def test_reaches_the_textbook_optimum_with_its_multiplier(
 @settings(max_examples=25, deadline=None, derandomize=True)
 @given(
     target=st.tuples(st.floats(-3, 3), st.floats(-3, 3)).filter(lambda t: np.hypot(*t) > 1.2),
-    start=st.tuples(st.floats(-5, 5), st.floats(-5, 5)).filter(lambda s: np.hypot(*s) > 1e-6),
+    start=st.tuples(st.floats(-5, 5), st.floats(-5, 5)),
 )
 def test_projection_onto_the_disc_from_anywhere(target: tuple[float, float], start: tuple[float, float]) -> None:
     """From any start, the SQP ends at target / |target| (to 1e-3) with the KKT conditions holding (the cost to 1e-4:
-    see :func:`test_the_final_polish_keeps_the_optimum`). Not from within 1e-6 of the origin, where the row's
-    gradient vanishes: see :func:`test_a_start_where_the_row_gradient_vanishes`."""
+    see :func:`test_the_final_polish_keeps_the_optimum`), from the origin's neighbourhood too, where the row's
+    gradient vanishes (:func:`test_a_start_where_the_row_gradient_vanishes`)."""
     t = np.array(target)
     nlp = QuadraticNlp(t, [Smooth(lambda v: float(v @ v - 1.0), lambda v: 2.0 * v)], -10.0, 10.0)
     res = Sqp(nlp, make_backend("piqp")).solve(np.array(start))
@@ -223,12 +223,11 @@ def test_the_final_polish_keeps_the_optimum() -> None:
     assert res.cost == pytest.approx(2.25, rel=1e-7)
 
 
-@pytest.mark.xfail(strict=True, reason="known: a row gradient of 5e-24 stalls the QP at its iteration limit")
 def test_a_start_where_the_row_gradient_vanishes() -> None:
-    """At (0, 2.4e-24) the disc row's gradient is 5e-24: every QP then stops at PIQP's iteration limit with a
-    step of 2e-14, and the SQP takes that for a negligible step and reports convergence at the start (cost 4,
-    the optimum 1). A QP stopped at its limit should not certify a solution, and such a row should be scaled
-    as the zero row it nearly is."""
+    """At (0, 2.4e-24) the disc row's gradient is 5e-24. Divided by it (the row scaling), the row's bounds
+    grew to 1e23, every QP stopped at PIQP's iteration limit with a step of 2e-14, and the SQP took that for a
+    negligible step: "converged" at the start, cost 4 (the optimum is 1). Such entries are zeros in the QP now,
+    and a QP stopped at its limit certifies nothing."""
     nlp = QuadraticNlp(np.array([0.0, 2.0]), [Smooth(lambda v: float(v @ v - 1.0), lambda v: 2.0 * v)], -10.0, 10.0)
     res = Sqp(nlp, make_backend("piqp")).solve(np.array([0.0, 2.3908414730079592e-24]))
     np.testing.assert_allclose(res.v, [0.0, 1.0], atol=1e-3)
