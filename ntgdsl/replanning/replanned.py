@@ -260,23 +260,7 @@ class ReplannedSolution:
             "backend": r.backend,
             "max_violation": float(r.violation),
             "horizon": self.horizon,
-            "robots": [
-                {
-                    "name": rp.name,
-                    "segments": [
-                        {
-                            "name": s.name,
-                            "kind": s.kind,
-                            "activity": s.activity,
-                            "target": s.target,
-                            "start": s.start,
-                            "end": s.end,
-                        }
-                        for s in rp.segments
-                    ],
-                }
-                for rp in self.segments
-            ],
+            "robots": [rp.to_dict() for rp in self.segments],
         }
         if self.choices:
             d["choices"] = [c.to_dict() for c in self.choices]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -38,6 +38,10 @@ class RobotPlan:
 
     name: str
     segments: tuple[SegmentPlan, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form: the name and every segment's name, kind, activity, target, start and end [s]."""
+        return {"name": self.name, "segments": [asdict(s) for s in self.segments]}
 
 
 def action_schedule(robots: Iterable[RobotPlan]) -> dict[str, tuple[float, float]]:
@@ -180,23 +184,7 @@ class Solution:
             "backend": r.backend,
             "max_violation": float(r.violation),
             "horizon": self.horizon,
-            "robots": [
-                {
-                    "name": rp.name,
-                    "segments": [
-                        {
-                            "name": s.name,
-                            "kind": s.kind,
-                            "activity": s.activity,
-                            "target": s.target,
-                            "start": s.start,
-                            "end": s.end,
-                        }
-                        for s in rp.segments
-                    ],
-                }
-                for rp in self.robots()
-            ],
+            "robots": [rp.to_dict() for rp in self.robots()],
         }
         if r.status is not Status.CONVERGED:
             d["violations"] = list(r.violations)
