@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 import time
 from collections.abc import Callable
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from ntgdsl.distributed.planner import solve_distributed
 from ntgdsl.mission import Mission
+from ntgdsl.mission.loading import as_mission
 from ntgdsl.solution.branch_and_bound import branch_and_bound
 from ntgdsl.solution.solution import Solution
 from ntgdsl.sqp.backends import make_backend
@@ -25,7 +27,7 @@ log = logging.getLogger(__name__)
 
 
 def solve(
-    mission: Mission,
+    mission: Mission | str | os.PathLike[str],
     backend: str | None = None,
     on_iteration: Callable[[Iteration], None] | None = None,
     user: UserTerms | None = None,
@@ -37,6 +39,7 @@ def solve(
     on_iterate: Callable[[Iteration, Solution], None] | None = None,
     first_radius: float | None = None,
     first_radius_feasible: float | None = None,
+    validate: bool = True,
 ) -> Solution:
     """Plan a validated mission.
 
@@ -46,7 +49,8 @@ def solve(
     Parameters
     ----------
     mission
-        A validated mission (:func:`ntgdsl.load_mission`).
+        A mission (:func:`ntgdsl.load_mission`, or built in Python), or the path of a mission .toml file. It is
+        validated as a mission file is (:func:`ntgdsl.validate_mission`).
     backend
         QP backend name; default: the mission's ``[solver] backend``.
     on_iteration
@@ -55,42 +59,40 @@ def solve(
         Constraints and costs added in Python, compiled over this mission's variables
         (:meth:`ntgdsl.model.model.Model.solve` passes its own); the SQP holds them with the mission's.
     v0
-        A warm start: NLP variables to start the SQP from, in the transcription's layout (coefficients,
-        then durations [s]), e.g. the plan of a related mission with the same activities; default the
-        initial guess. Not for disjunctive missions.
-    network
-        The mission's temporal network, if already built (default :func:`~ntgdsl.temporal.network.check_temporal`).
-    elapsed
-        Per segment, time it had already run before t = 0 [s] (a re-solve from mid-mission,
-        :attr:`~ntgdsl.transcription.transcription.Transcription.elapsed`).
-    reference_durations
-        Segment durations [s] that scale the nonlinear rows and size their samples
-        (:attr:`~ntgdsl.transcription.transcription.Transcription.reference_durations`); default the initial guess's. A
-        re-solve passes the old problem's, so that with nothing changed it is the same problem.
+        A warm start in the transcription's layout (coefficients, then durations [s]); default the initial guess.
+    network, elapsed, reference_durations
+        A re-solve's: the temporal network if built; per segment, the time run before t = 0 [s]; the durations [s]
+        that scale and size the rows (:class:`~ntgdsl.transcription.transcription.Transcription`).
     on_iterate
-        Called after ``on_iteration`` with each iteration and the plan of its iterate (a :class:`Solution`
-        whose ``result`` holds the iterate's variables, cost and violation; its status is meaningless until
-        the end), e.g. to draw the paths converging on a live view. With disjunctive relations, for every
-        node's SQP.
-    first_radius
-        Trust radius of the first QP [m] (:attr:`ntgdsl.sqp.trust_region.Sqp.first_radius`) for a warm start ``v0``
-        known to be close to the solution; default the mission's trust radius. Not for disjunctive missions.
-    first_radius_feasible
-        Trust radius of the first QP [m] when ``v0`` already holds every row
-        (:attr:`ntgdsl.sqp.trust_region.Sqp.first_radius_feasible`); default ``first_radius``. Not for
-        disjunctive missions.
+        Called after ``on_iteration`` with each iteration and its iterate's plan (e.g. a live view's paths).
+    first_radius, first_radius_feasible
+        Trust radius of the first QP [m] for a ``v0`` close to the solution, and for one that holds every row
+        (:class:`~ntgdsl.sqp.trust_region.Sqp`); default the mission's. ``v0`` and these: not for disjunctions.
+    validate
+        False for a mission built from a valid one, which may hold what a file may not (a re-solve's pinned robot).
 
     Raises
     ------
+    MissionError
+        The mission is invalid, or its file cannot be read (every problem, with its key path).
+    TypeError
+        ``mission`` is neither a Mission nor a path.
     TemporalInconsistency
         The timing statements contradict each other (nothing is solved).
     UnknownBackend
         The backend is not installed.
+
+    Examples
+    --------
+    >>> plan = ntgdsl.solve("missions/lian_murray_2003.toml")
+    >>> plan.converged, plan.result.iterations
+    (True, 6)
     """
+    mission = as_mission(mission, "ntgdsl.solve", validate)
     if mission.solver.mode == "distributed":
         return solve_distributed(mission, backend)
     if any(rel.disjunctive for rel in mission.relations):
-        solve_one = functools.partial(solve, user=user, on_iterate=on_iterate)
+        solve_one = functools.partial(solve, user=user, on_iterate=on_iterate, validate=False)
         return branch_and_bound(mission, backend, on_iteration, solve_one=solve_one)
     name = backend or mission.solver.backend
     qp, t0 = make_backend(name, mission.solver.qp_tolerance, mission.solver.time_limit), time.perf_counter()

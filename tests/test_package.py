@@ -30,3 +30,19 @@ def test_importing_the_errors_loads_no_solver() -> None:
     code = f"import sys, ntgdsl.errors; print(sorted(m for m in {heavy} if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_the_command_line_starts_without_the_solver() -> None:
+    """``ntg --help`` builds the app only: no transcription, plan, sparse algebra, plotting or QP backend is imported
+    (the CLI's modules and the ones they load at start-up name those types for type checkers only)."""
+    heavy = [
+        "ntgdsl.transcription.transcription",
+        "ntgdsl.solution.solution",
+        "scipy.sparse",
+        "matplotlib.pyplot",
+        "cvxpy",
+        "piqp",
+    ]
+    code = f"import sys, cli.main; print(sorted(m for m in {heavy} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

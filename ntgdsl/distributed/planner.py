@@ -15,6 +15,7 @@ from ntgdsl.distributed.pinning import STALL_ROUNDS, PinWatch
 from ntgdsl.distributed.result import DistributedSolution, Round
 from ntgdsl.distributed.runners import serial
 from ntgdsl.mission import Mission
+from ntgdsl.mission.loading import as_mission
 from ntgdsl.solution.solution import Solution, action_schedule
 from ntgdsl.sqp.result import SqpResult, Status
 from ntgdsl.temporal.choices import Choice, carried_choices, resolved_mission
@@ -31,7 +32,7 @@ def solve_distributed(
     runner: Runner | None = None,
     on_round: Callable[[Round], None] | None = None,
 ) -> DistributedSolution:
-    """Plan a validated mission with one NTG module per robot (see the module docstring).
+    """Plan a mission with one NTG module per robot (see the module docstring).
 
     Parameters
     ----------
@@ -46,10 +47,13 @@ def solve_distributed(
 
     Raises
     ------
+    MissionError
+        The mission is invalid (:func:`ntgdsl.mission.checks.validate_mission`).
     TemporalInconsistency
         The timing statements contradict each other (nothing is solved).
     """
     t_start = time.perf_counter()
+    mission = as_mission(mission, "ntgdsl.solve_distributed")
     if mission.solver.mode != "distributed":
         mission = mission.model_copy(update={"solver": mission.solver.model_copy(update={"mode": "distributed"})})
     backend = backend or mission.solver.backend

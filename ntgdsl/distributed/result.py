@@ -6,7 +6,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+# the types of Solution's fields, which the dataclass's __init__ names here (typing.get_type_hints)
+from ntgdsl.mission import Mission  # noqa: F401
 from ntgdsl.solution.solution import Solution
+from ntgdsl.sqp.result import SqpResult  # noqa: F401
+from ntgdsl.temporal.choices import Choice, Search  # noqa: F401
+from ntgdsl.transcription.transcription import Transcription  # noqa: F401
 
 
 @dataclass(frozen=True)

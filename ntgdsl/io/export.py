@@ -30,15 +30,13 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from ntgdsl.errors import ExportError, MissionError
 from ntgdsl.io.atomic_file import atomic_file
-
-if TYPE_CHECKING:
-    from ntgdsl.io.mcap_ import McapLog
+from ntgdsl.io.mcap_ import McapLog
 
 COLUMNS: tuple[str, ...] = ("t", "robot", "x", "y", "vx", "vy", "heading", "segment", "kind", "activity")
 """Columns of an export, in order."""
@@ -114,7 +112,7 @@ def sample_log(log: McapLog, rate: float | None = None) -> TrajectoryTable:
     robots = [r["name"] for r in plan["robots"]]
     states = log.states()
     try:
-        dynamics = {r.name: r.dynamics for r in log.mission().robots}
+        dynamics = {r.name: r.dynamics for r in log.mission(without_user_terms=True).robots}
     except MissionError:  # no stored mission: nobody's heading is known
         dynamics = {}
     headings = _tf_headings(log)

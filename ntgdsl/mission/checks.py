@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ntgdsl.errors import MissionError, Problem
 from ntgdsl.mission.relations import GAP_RELATIONS
+from ntgdsl.mission.schema import Mission, Robot
 from ntgdsl.mission.static_checks import static_problems
-
-if TYPE_CHECKING:
-    from ntgdsl.mission.schema import Mission, Robot
 
 
 def validate_mission(mission: Mission) -> Mission:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import re
 import tomllib
 from pathlib import Path
@@ -54,6 +55,27 @@ def load_mission(path: str | Path) -> Mission:
     except UnicodeDecodeError as e:
         raise MissionError(source, [Problem("", f"not a UTF-8 text file (byte {e.start}); expected TOML")]) from None
     return loads_mission(text, source=source)
+
+
+def as_mission(mission: object, entry: str, validate: bool = True) -> Mission:
+    """The mission an entry point was given: a :class:`Mission`, validated as a mission file is
+    (:func:`~ntgdsl.mission.checks.validate_mission`, unless not ``validate``), or the mission file at a path.
+
+    Raises
+    ------
+    MissionError
+        The mission is invalid, or its file cannot be read (every problem, with its key path).
+    TypeError
+        ``mission`` is neither a Mission nor a path (``entry`` names the function that was called).
+    """
+    if isinstance(mission, Mission):
+        return validate_mission(mission) if validate else mission
+    if isinstance(mission, str | os.PathLike):
+        return load_mission(os.fspath(mission))
+    raise TypeError(
+        f"{entry} takes a Mission (ntgdsl.load_mission, or built with ntgdsl.mission's classes) or the path of a "
+        f"mission .toml file, not {type(mission).__name__}"
+    )
 
 
 def loads_mission(text: str, source: str = "<string>") -> Mission:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from abc import abstractmethod
 from collections.abc import Collection
+from html import escape
 from typing import Annotated, Any, ClassVar, Literal, get_args
 
 from pydantic import ConfigDict, Discriminator, Field, Tag, TypeAdapter
@@ -357,6 +358,23 @@ class Mission(_Model):
         )
 
     __hash__ = None  # type: ignore[assignment]  # as before: its lists made it unhashable
+
+    def __repr__(self) -> str:
+        return (
+            f"Mission({self.name!r}, {len(self.robots)} robots, {len(self.targets)} targets, {len(self.zones)} zones, "
+            f"{len(self.relations)} relations)"
+        )
+
+    def _repr_html_(self) -> str:
+        """A notebook's view: each robot's model, start [m] and activities."""
+        rows = "".join(
+            f"<tr><td>{escape(r.name)}</td><td>{escape(r.dynamics)}</td><td>({r.start[0]:g}, {r.start[1]:g})</td>"
+            f"<td>{escape(', '.join(a.name for a in r.activities))}</td></tr>"
+            for r in self.robots
+        )
+        caption = escape(repr(self))
+        head = "<tr><th>robot</th><th>dynamics</th><th>start [m]</th><th>activities</th></tr>"
+        return f"<table><caption>{caption}</caption>{head}{rows}</table>"
 
     @property
     def solver_scales(self) -> SolverScales:

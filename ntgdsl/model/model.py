@@ -27,24 +27,24 @@ Example (a corridor for one transit, a cost on one action's length)::
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
 from ntgdsl.errors import ModelError
-from ntgdsl.mission import Mission, validate_mission
+from ntgdsl.mission import Mission
+from ntgdsl.mission.loading import as_mission
 from ntgdsl.model.compile import compile_constraint, compile_cost
+from ntgdsl.solution.solution import Solution
+from ntgdsl.sqp.result import Iteration
 from ntgdsl.temporal.network import check_temporal
 from ntgdsl.transcription.bspline import spline_basis
 from ntgdsl.transcription.transcription import Layout, Transcription, transcribe
 from ntgdsl.transcription.user_terms import QuadraticCost, UserRows, UserTerms
-
-if TYPE_CHECKING:
-    from ntgdsl.solution.solution import Solution
-    from ntgdsl.sqp.result import Iteration
 
 
 class Model:
@@ -72,8 +72,8 @@ class Model:
         coefficients [m], then every duration [s]); every expression of the model is affine in it.
     """
 
-    def __init__(self, mission: Mission) -> None:
-        validate_mission(mission)
+    def __init__(self, mission: Mission | str | os.PathLike[str]) -> None:
+        mission = as_mission(mission, "ntgdsl.Model")
         self.mission = mission
         self.network = check_temporal(mission)
         sp_ = mission.spline
@@ -219,6 +219,12 @@ class Model:
         row = np.zeros(self.layout.n)
         row[cols] = 1.0
         return row @ self.variable
+
+    def __repr__(self) -> str:
+        names = ", ".join(c.name for c in self._user.constraints) or "none"
+        costs = ", ".join(self._cost_names) or "none"
+        text = f"Model({self.mission.name!r}, {len(self.mission.robots)} robots, constraints: {names}, costs: {costs})"
+        return text if len(text) < 200 else text[:195] + "...)"
 
     # ------------------------------------------------------------------ user terms
     @property

@@ -29,22 +29,19 @@ import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from ntgdsl.io.mcap_ import McapLog
 from ntgdsl.io.palette import robot_colors
+from ntgdsl.mission import Mission
 from ntgdsl.plot.map_panel import MapPanel, legend_columns
 from ntgdsl.plot.map_scene import MapScene, Positions, map_limits
-from ntgdsl.plot.marks import formation_spans, violation_marks
+from ntgdsl.plot.marks import ViolationMark, formation_spans, violation_marks
+from ntgdsl.plot.simulation import SimulationOverlay
 from ntgdsl.plot.timeline_panel import TimelinePanel, timeline_geometry
-
-if TYPE_CHECKING:
-    from ntgdsl.io.mcap_ import McapLog
-    from ntgdsl.mission import Mission
-    from ntgdsl.plot.marks import ViolationMark
-    from ntgdsl.plot.simulation import SimulationOverlay
-    from ntgdsl.solution.solution import Solution
+from ntgdsl.solution.solution import Solution
 
 log = logging.getLogger(__name__)
 
@@ -142,7 +139,7 @@ def plot_log(mcap_log: McapLog, out: str | os.PathLike[str], at: Sequence[float]
     horizon = float(plan["horizon"])
     times = check_times(default_times(horizon) if at is None else at, horizon)
     try:
-        mission = mcap_log.mission()
+        mission = mcap_log.mission(without_user_terms=True)
     except MissionError as e:
         log.warning("%s: stored mission not usable, drawing paths and timeline only: %s", mcap_log.path, e)
         mission = None

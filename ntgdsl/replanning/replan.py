@@ -23,6 +23,8 @@ import numpy as np
 from ntgdsl.errors import ReplanError
 from ntgdsl.mission import Mission
 from ntgdsl.mission.change import Change, check_change
+from ntgdsl.mission.checks import validate_mission
+from ntgdsl.mission.loading import as_mission
 from ntgdsl.replanning.remaining import Remaining, kept_places, remaining_mission
 from ntgdsl.replanning.replanned import AnySolution, PlanPiece, ReplannedSolution, joined, plan_pieces, plan_references
 from ntgdsl.replanning.start_state import RobotState, plan_state
@@ -148,9 +150,12 @@ def _checked(
     """The re-solve time, the mission in effect from then on and how it changed (see :func:`replan`'s Raises)."""
     if isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at) or at < 0:
         raise ReplanError(f"at: the re-solve time must be a finite number >= 0 [s], got {at!r}")
-    mission = mission or solution.mission
+    changed = mission is not None and mission is not solution.mission
+    mission = solution.mission if mission is None else as_mission(mission, "ntgdsl.replan", validate=False)
     _refuse_user_terms(solution)
     change = check_change(solution.mission, mission)
+    if changed:
+        validate_mission(mission)  # a mission changed in Python is checked as a file is
     names = [r.name for r in mission.robots]
     unknown = sorted(set(states or {}) - set(names))
     if unknown:
@@ -186,6 +191,7 @@ def _solve_rest(
         reference_durations=rem.reference if warm else None,
         first_radius=radii.near if radii else None,
         first_radius_feasible=radii.feasible if radii else None,
+        validate=False,  # the remaining mission of a valid one (a held-up robot waits on a target of radius 0)
     )
     return future, future.result
 

@@ -17,13 +17,15 @@ re-solve itself with ``verify(replanned.future)``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
 from ntgdsl.mission import Mission, Relation, Target
 from ntgdsl.solution.solution import RobotPlan, SegmentPlan, Solution
+from ntgdsl.solution.table import DEFAULT_RATE, sample_table, scalar_sample, to_pandas
 from ntgdsl.sqp.result import SqpResult, Status
 from ntgdsl.temporal.choices import Choice, resolved_relations
 from ntgdsl.transcription.bspline import SplineBasis, spline_basis
@@ -75,11 +77,6 @@ class PlanPiece:
         wq = (0.5 * (b - a) * wg).ravel()
         B1 = basis.collocation_dense(tq, 1)
         return float(wq @ ((B1 @ self.cx) ** 2 + (B1 @ self.cy) ** 2) / self.duration)
-
-
-AnySolution = Union[Solution, "ReplannedSolution"]
-"""What :func:`ntgdsl.replanning.replan.replan` accepts: a plan from :func:`ntgdsl.solve` or from an earlier
-re-solve."""
 
 
 def plan_segments(solution: AnySolution) -> list[RobotPlan]:
@@ -153,7 +150,7 @@ def sample_pieces(
     return out
 
 
-@dataclass
+@dataclass(repr=False)
 class ReplannedSolution:
     """A plan after a re-solve at ``at``: history before ``at`` (exactly as planned then), the re-solve after.
 
@@ -242,9 +239,26 @@ class ReplannedSolution:
         """Every robot's segments with their start and end times [s]."""
         return list(self.segments)
 
-    def sample(self, times: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
-        """State of every robot at absolute times [s] (see :func:`sample_pieces`)."""
-        return sample_pieces(self.mission, self.pieces, self.segments, times)
+    def sample(self, times: np.ndarray | Sequence[float] | float) -> dict[str, dict[str, Any]]:
+        """State of every robot at absolute times [s] (see :func:`sample_pieces`): arrays, or numbers for one time."""
+        if np.ndim(times) == 0:
+            return scalar_sample(self.sample, float(np.asarray(times)))
+        return sample_pieces(self.mission, self.pieces, self.segments, np.asarray(times, dtype=float).ravel())
+
+    def to_numpy(self, times: np.ndarray | Sequence[float] | None = None, rate: float = DEFAULT_RATE) -> np.ndarray:
+        """The whole plan's states as a record array (:meth:`ntgdsl.solution.solution.Solution.to_numpy`)."""
+        return sample_table(self, self.segments, times, rate)
+
+    def to_pandas(self, times: np.ndarray | Sequence[float] | None = None, rate: float = DEFAULT_RATE) -> Any:
+        """:meth:`to_numpy` as a pandas DataFrame (needs the ``pandas`` extra)."""
+        return to_pandas(self.to_numpy(times, rate))
+
+    def __repr__(self) -> str:
+        r = self.result
+        return (
+            f"ReplannedSolution({self.mission.name!r}, re-solved at {self.at:.3g} s, {r.status.value}, cost "
+            f"{self.cost:.6g}, {r.iterations} iterations, {len(self.mission.robots)} robots)"
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object of ``/plan`` (the schema of :meth:`Solution.to_dict`), for the whole plan."""
@@ -341,3 +355,8 @@ def joined(segment: SegmentPlan, start: float | None = None, end: float | None =
         segment.start if start is None else start,
         segment.end if end is None else end,
     )
+
+
+AnySolution = Solution | ReplannedSolution
+"""What :func:`ntgdsl.replanning.replan.replan` accepts: a plan from :func:`ntgdsl.solve` or from an earlier
+re-solve."""

@@ -35,6 +35,7 @@ import numpy as np
 from ntgdsl.errors import NtgError
 from ntgdsl.mission import Mission
 from ntgdsl.mission.events import Event, EventKind, apply_event
+from ntgdsl.mission.loading import as_mission
 from ntgdsl.replanning.replan import replan
 from ntgdsl.replanning.replanned import AnySolution, postponed
 from ntgdsl.replanning.simulation import Cadence, PlanFailure, ReplanRecord, Simulation, SimulationStatus, Trigger
@@ -340,6 +341,7 @@ def simulate(
         Called with each :class:`ReplanRecord` as it happens.
     """
     _check_settings(period, noise, rate)
+    mission = as_mission(mission, "ntgdsl.simulate")
     sim = Simulation(mission, list(events), float(period), float(noise), seed, float(rate))
     loop = _Loop(sim, backend, on_replan)
     sim.worlds.append((0.0, mission))

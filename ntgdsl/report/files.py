@@ -11,18 +11,16 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ntgdsl.io.atomic_file import atomic_file
 from ntgdsl.io.json_safe import json_safe
+from ntgdsl.mission import Mission
 from ntgdsl.report.figures import plot_convergence, plot_runtime
 from ntgdsl.report.markdown_text import markdown
 from ntgdsl.report.metrics import QPBENCHMARK_SHIFT_S, SHIFT_MS, Summary, summarise
 from ntgdsl.report.provenance import environment
 from ntgdsl.report.run import CSV_COLUMNS, Run, mission_labels
-
-if TYPE_CHECKING:
-    from ntgdsl.mission import Mission
 
 
 def _write_text(path: Path, text: str) -> None:

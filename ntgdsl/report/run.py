@@ -6,10 +6,9 @@ import math
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from ntgdsl.mission import Mission
+from ntgdsl.mission import Mission
 
 # statuses: the SQP's own (converged, infeasible, iteration_limit, time_limit, backend_error) and more
 TIME_LIMIT = "time_limit"

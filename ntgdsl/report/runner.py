@@ -15,19 +15,17 @@ import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ntgdsl.batch.executors import make_executor
 from ntgdsl.batch.tasks import Executor, Outcome, Task, TaskStatus, run_tasks
 from ntgdsl.errors import UnknownBackend
+from ntgdsl.mission import Mission
 from ntgdsl.report.formatting import first_line
 from ntgdsl.report.run import CRASHED, TIME_LIMIT, UNKNOWN_BACKEND, Run, mission_labels, plain
 from ntgdsl.solve import solve
 from ntgdsl.sqp.result import Status
 from ntgdsl.verify import verify
-
-if TYPE_CHECKING:
-    from ntgdsl.mission import Mission
 
 log = logging.getLogger(__name__)
 

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
 from ntgdsl.mission import Mission, Relation
+from ntgdsl.solution.table import DEFAULT_RATE, html_table, sample_table, scalar_sample, to_pandas
 from ntgdsl.sqp.result import SqpResult, Status
 from ntgdsl.temporal.choices import Choice, Search, resolved_relations
 from ntgdsl.transcription.dynamics import MODELS
@@ -49,7 +50,7 @@ def action_schedule(robots: Iterable[RobotPlan]) -> dict[str, tuple[float, float
     return {f"{rp.name}.{s.activity}": (s.start, s.end) for rp in robots for s in rp.segments if s.kind == "action"}
 
 
-@dataclass
+@dataclass(repr=False)
 class Solution:
     """Result of :func:`ntgdsl.solve.solve` for one mission.
 
@@ -142,14 +143,23 @@ class Solution:
             for i, g in enumerate(tr.timeline.robot_segments[robot_index])
         ]
 
-    def sample(self, times: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
-        """State of every robot at absolute times [s]: x, y [m], vx, vy [m/s], segment (name or 'done').
+    def sample(self, times: np.ndarray | Sequence[float] | float) -> dict[str, dict[str, Any]]:
+        """State of every robot at absolute times [s]: x, y [m], vx, vy [m/s], segment (name or 'done'), t [s].
 
-        After its last segment a robot stays at its final position with zero velocity.
+        After its last segment a robot stays at its final position with zero velocity. Arrays for an array of
+        times, numbers for one time.
+
+        Examples
+        --------
+        >>> plan = ntgdsl.solve("missions/lian_murray_2003.toml")
+        >>> plan.sample(0.0)["uav1"]["segment"]
+        'to_look_a'
         """
+        if np.ndim(times) == 0:
+            return scalar_sample(self.sample, float(np.asarray(times)))
         tr = self.transcription
         out = {}
-        times = np.asarray(times, dtype=float)
+        times = np.asarray(times, dtype=float).ravel()
         for ri, robot in enumerate(self.mission.robots):
             model = MODELS[robot.dynamics]
             info = tr.positions(self.v, ri, times)
@@ -168,6 +178,34 @@ class Solution:
             st["t"] = times
             out[robot.name] = st
         return out
+
+    def to_numpy(self, times: np.ndarray | Sequence[float] | None = None, rate: float = DEFAULT_RATE) -> np.ndarray:
+        """Every robot's state at ``times`` [s] (default: 0 to the horizon at ``rate`` [1/s]) as a record array:
+        t [s], robot, x, y [m], vx, vy [m/s], segment, activity (:func:`ntgdsl.solution.table.sample_table`)."""
+        return sample_table(self, self.robots(), times, rate)
+
+    def to_pandas(self, times: np.ndarray | Sequence[float] | None = None, rate: float = DEFAULT_RATE) -> Any:
+        """:meth:`to_numpy` as a pandas DataFrame (needs the ``pandas`` extra)."""
+        return to_pandas(self.to_numpy(times, rate))
+
+    def __repr__(self) -> str:
+        r = self.result
+        return (
+            f"{type(self).__name__}({self.mission.name!r}, {r.status.value}, cost {r.cost:.6g}, {r.iterations} "
+            f"iterations, {len(self.mission.robots)} robots, horizon {self.horizon:.3g} s)"
+        )
+
+    def _repr_html_(self) -> str:
+        """A notebook's view: the outcome, then each robot's segments with their times [s]."""
+        r = self.result
+        rows = [
+            (rp.name, s.name, s.activity, f"{s.start:.2f}", f"{s.end:.2f}") for rp in self.robots() for s in rp.segments
+        ]
+        caption = (
+            f"{self.mission.name}: {r.status.value}, cost {r.cost:.6g}, {r.iterations} iterations, "
+            f"max violation {r.violation:.2g}, {self.solve_time:.3f} s"
+        )
+        return html_table(caption, ("robot", "segment", "activity", "start [s]", "end [s]"), rows)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object of ``ntg solve --json`` and of the MCAP ``/plan`` message."""

@@ -73,8 +73,11 @@ class Projection:
         )
         res, _ = self.model.solve(b, qp, None)
         if res.status is QPStatus.INFEASIBLE:
+            kinds = self.conflict(v0, b)
             raise LinearInfeasible(
-                "the linear constraints cannot all hold together (start positions and velocities, continuity, "
+                "these linear constraints contradict each other: " + "; ".join(_kind_text(k) for k in kinds)
+                if kinds
+                else "the linear constraints cannot all hold together (start positions and velocities, continuity, "
                 "input/speed bounds, target regions, formation offsets and distances, timing)"
             )
         if res.x is None:
@@ -83,6 +86,33 @@ class Projection:
             )
         log.info("initial guess projected onto the linear constraints (moved %.3g)", np.abs(res.x).max())
         return v0 + res.x
+
+    def conflict(self, v0: np.ndarray, backend: QPBackend) -> list[str]:
+        """The kinds of the linear rows that contradict each other, user rows first (empty if that is not found).
+
+        The elastic problem ``min sum(s+ + s-)`` over ``l <= A v + s- - s+ <= u``, s >= 0 (one LP, with a small
+        proximal term) is always feasible; its multipliers are a Farkas certificate of the original rows'
+        infeasibility, nonzero exactly on rows that take part in a contradiction."""
+        problem = self.problem
+        A, m, n = problem.A.tocsc(), problem.A.shape[0], problem.n
+        Av = problem.A @ v0
+        eye = sp.identity(m, format="csc")
+        qp = QP(
+            sp.diags(np.concatenate([1e-6 / self.model.scale**2, np.zeros(2 * m)]), format="csc"),
+            np.concatenate([np.zeros(n), np.ones(2 * m)]),
+            sp.hstack([A, -eye, eye], format="csc"),
+            problem.lower - Av,
+            problem.upper - Av,
+            np.concatenate([np.full(n, -np.inf), np.zeros(2 * m)]),
+            np.full(n + 2 * m, np.inf),
+        )
+        res = backend.solve(qp)
+        if res.y is None or not res.status.usable:
+            return []
+        rows = np.flatnonzero(np.abs(res.y) > 1e-3)
+        known = problem.linear_kinds()
+        kinds = sorted({str(known[r]) if r < len(known) else f"linear row {r}" for r in rows})
+        return sorted(kinds, key=lambda k: not k.startswith("user:"))
 
     def restore(self, v: np.ndarray) -> np.ndarray:
         """v projected onto the linear rows accurately (:data:`RESTORE_TOLERANCE`); v if that fails."""
@@ -172,3 +202,19 @@ class Projection:
         if res.x is None or not res.status.usable:
             return None
         return res.x[: self.problem.n], res, x_scaled
+
+
+KIND_TEXT = {
+    "temporal": "the timing (durations, windows, relations)",
+    "start": "the start positions and velocities",
+    "continuity": "continuity",
+    "target_region": "the target regions",
+}
+"""How the conflict message names a kind of linear row (others: the kind, its underscores as spaces)."""
+
+
+def _kind_text(kind: str) -> str:
+    """A kind of linear row as the message says it: a user constraint by its name."""
+    if kind.startswith("user:"):
+        return f"user constraint '{kind[5:]}'"
+    return KIND_TEXT.get(kind, kind.replace("_", " "))

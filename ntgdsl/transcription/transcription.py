@@ -37,7 +37,7 @@ import scipy.sparse as sp
 from ntgdsl.mission import Mission
 from ntgdsl.sqp.problem import ConstraintBlock, SqpSettings
 from ntgdsl.temporal.network import TemporalNetwork, check_temporal
-from ntgdsl.transcription.bspline import spline_basis
+from ntgdsl.transcription.bspline import SplineBasis, spline_basis  # noqa: F401  (the inherited field's type)
 from ntgdsl.transcription.discretization import Discretization, Layout
 from ntgdsl.transcription.hessian_pattern import HessianPattern, build_hessian_pattern, effort_pattern
 from ntgdsl.transcription.initial_guess import initial_durations

@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import math
 from itertools import combinations
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ntgdsl.mission import Mission
+from ntgdsl.solution.solution import Solution
 from ntgdsl.verify.allen import allen_excess
 from ntgdsl.verify.dynamics import INPUT_CHECKERS, Excess, input_tolerance
 from ntgdsl.verify.formations import formation_checks
@@ -18,10 +19,6 @@ from ntgdsl.verify.report import Check, Report, Worst, xy
 from ntgdsl.verify.tolerances import POSITION_TOL, TIME_TOL
 from ntgdsl.verify.trajectory import Piece, Trajectory, time_grid, trajectories
 from ntgdsl.verify.user import user_checks
-
-if TYPE_CHECKING:
-    from ntgdsl.mission import Mission
-    from ntgdsl.solution.solution import Solution
 
 
 def verify(solution: Solution, rate: float = 50.0) -> Report:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from html import escape
 
 import numpy as np
 
@@ -97,6 +98,22 @@ class Report:
 
     def __contains__(self, name: object) -> bool:
         return any(c.name == name for c in self.checks)
+
+    def __repr__(self) -> str:
+        verdict = "OK" if self.ok else f"FAILED, max violation {self.max_violation:.3g}"
+        passed = len(self.checks) - len(self.failed)
+        return f"Report({self.mission!r}, {verdict}, {passed}/{len(self.checks)} checks passed)"
+
+    def _repr_html_(self) -> str:
+        """A notebook's view: one row per check, its verdict, worst value and where."""
+        rows = "".join(
+            f"<tr><td>{escape(c.name)}</td><td>{'skip' if c.skipped else ('ok' if c.ok else 'FAIL')}</td>"
+            f"<td>{'' if c.skipped or not math.isfinite(c.worst) else f'{c.worst:+.3g} {c.unit}'}</td>"
+            f"<td>{escape(c.detail)}</td></tr>"
+            for c in self.checks
+        )
+        head = "<tr><th>check</th><th>verdict</th><th>worst</th><th>detail</th></tr>"
+        return f"<table><caption>{escape(repr(self))}</caption>{head}{rows}</table>"
 
     def __str__(self) -> str:
         head = (

@@ -12,13 +12,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.interpolate import BSpline
 
-if TYPE_CHECKING:
-    from ntgdsl.solution.solution import Solution
+from ntgdsl.solution.solution import Solution
 
 
 def clamped_knots(order: int, intervals: int, smoothness: int) -> np.ndarray:

@@ -11,15 +11,13 @@ expression, with tolerance :data:`~ntgdsl.verify.tolerances.USER_TOL`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from ntgdsl.solution.solution import Solution
 from ntgdsl.verify.report import Check, Worst
 from ntgdsl.verify.tolerances import USER_TOL
-
-if TYPE_CHECKING:
-    from ntgdsl.solution.solution import Solution
 
 
 def user_checks(solution: Solution) -> list[Check]:

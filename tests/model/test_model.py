@@ -12,7 +12,7 @@ from scipy.interpolate import BSpline
 
 import missions as small
 import ntgdsl
-from ntgdsl.errors import ModelError
+from ntgdsl.errors import LogFileError, ModelError
 from ntgdsl.model.model import Model
 from ntgdsl.sqp.result import Status
 from ntgdsl.transcription.transcription import transcribe
@@ -413,4 +413,8 @@ def test_python_built_mission_logs_its_toml(tmp_path):
     sol = model.solve()
     assert sol.converged and verify(sol).ok
     log = read_mcap(write_mcap(sol, tmp_path / "py.mcap"))
-    assert log.mission() == mission
+    assert log.mission(without_user_terms=True) == mission
+    # the log names the terms the stored mission lacks, and a re-solve from it must say it drops them
+    assert list(log.user_terms) == ["constraint:bridge"] and "50.0" in log.user_terms["constraint:bridge"]
+    with pytest.raises(LogFileError, match=r"made with terms added in Python \(constraint:bridge\)"):
+        log.mission()

@@ -100,7 +100,7 @@ def test_plot_log_without_a_usable_mission_still_draws(paper, tmp_path: Path, mo
     _, path = paper
     log = read_mcap(path)
 
-    def broken(self):  # noqa: ANN001, ANN202
+    def broken(self, without_user_terms=False):  # noqa: ANN001, ANN202
         raise MissionError(str(path), [])
 
     monkeypatch.setattr(McapLog, "mission", broken)

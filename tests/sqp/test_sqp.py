@@ -433,7 +433,11 @@ def test_linear_rows_that_contradict_each_other_end_infeasible_and_say_so() -> N
     tr.lower, tr.upper = np.r_[tr.lower, 1000.0], np.r_[tr.upper, np.inf]
     res = Sqp(tr, make_backend("piqp")).solve(initial_guess(tr))
     assert res.status.value == "infeasible"
-    assert "the linear constraints cannot all hold together" in res.message
+    # the rows that contradict each other are named: the start's, and the added (unlabelled) row
+    assert "these linear constraints contradict each other:" in res.message
+    assert "the start positions and velocities" in res.message
+    assert f"linear row {tr.A.shape[0] - 1}" in res.message
+    assert "target regions" not in res.message and "continuity" not in res.message
     assert res.iterations == 1
 
 

@@ -8,11 +8,9 @@ import math
 import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from ntgdsl.mission import Mission
-
+from ntgdsl.mission import Mission
 
 LAYOUT_FILE = Path(__file__).resolve().parent.parent / "data" / "foxglove_layout.json"
 """The layout shipped with the package (package data)."""
@@ -76,7 +74,7 @@ def log_layout(path: str | os.PathLike[str]) -> dict[str, Any]:
 
     summary = inspect_mcap(path)
     try:
-        mission = summary.mission()
+        mission = summary.mission(without_user_terms=True)
     except MissionError:  # the plan and the paths alone still fit the layout
         mission = None
     scene = first_message(path, "/scene") or {}

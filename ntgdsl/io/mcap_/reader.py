@@ -9,15 +9,13 @@ import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, BinaryIO
+from typing import Any, BinaryIO
 
 import numpy as np
 
 from ntgdsl.errors import LogFileError
 from ntgdsl.io.mcap_.log_time import EPOCH_NS
-
-if TYPE_CHECKING:
-    from ntgdsl.mission import Mission
+from ntgdsl.mission import Mission
 
 
 @dataclass(frozen=True)
@@ -78,15 +76,36 @@ class McapSummary:
         """The mission TOML stored in the ``mission`` metadata record ('' if absent)."""
         return self.metadata.get("mission", {}).get("toml", "")
 
-    def mission(self) -> Mission:
+    @property
+    def user_terms(self) -> dict[str, str]:
+        """The terms added in Python the plan was made with (``constraint:<name>`` -> its text; ``cost``), which the
+        stored mission does not hold; empty for a plan of the mission alone."""
+        return dict(self.metadata.get("user_terms", {}))
+
+    def mission(self, without_user_terms: bool = False) -> Mission:
         """The mission parsed back from the stored TOML.
+
+        Parameters
+        ----------
+        without_user_terms
+            Accept that the plan was made with terms added in Python (:attr:`user_terms`), which the mission alone
+            does not hold: a re-solve of it is another problem.
 
         Raises
         ------
         MissionError
             The stored TOML is missing or no longer valid.
+        LogFileError
+            The plan was made with user terms and ``without_user_terms`` is False.
         """
         from ntgdsl.mission import loads_mission
+
+        if self.user_terms and not without_user_terms:
+            raise LogFileError(
+                f"{self.path}: the plan was made with terms added in Python ({', '.join(self.user_terms)}), which "
+                "the stored mission does not hold: add them again with ntgdsl.Model(mission), or call "
+                "mission(without_user_terms=True) to plan the mission alone"
+            )
 
         source = self.metadata.get("mission", {}).get("source", str(self.path))
         return loads_mission(self.mission_text, source=f"{self.path} (mission from {source})")

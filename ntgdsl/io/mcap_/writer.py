@@ -9,7 +9,7 @@ import math
 import os
 from importlib import metadata as importlib_metadata
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -17,11 +17,9 @@ from ntgdsl.io.atomic_file import atomic_file
 from ntgdsl.io.mcap_.log_time import EPOCH_NS
 from ntgdsl.io.mcap_.messages import Channel, log_messages
 from ntgdsl.io.mcap_.schemas import schema_data
-
-if TYPE_CHECKING:
-    from ntgdsl.mission import Mission
-    from ntgdsl.replanning.replanned import AnySolution
-    from ntgdsl.solution.solution import Solution
+from ntgdsl.mission import Mission
+from ntgdsl.replanning.replanned import AnySolution
+from ntgdsl.solution.solution import Solution
 
 log = logging.getLogger(__name__)
 
@@ -88,7 +86,9 @@ def _metadata(solution: AnySolution) -> dict[str, dict[str, str]]:
         "cost": m.cost.model_dump_json(),
     }
     solver.update(_versions())
+    user = _user_terms(solution)
     return {
+        **({"user_terms": user} if user else {}),
         "mission": {"name": m.name, "source": m.source, "toml": m.text or m.to_toml()},
         "solver": solver,
         "result": {
@@ -101,6 +101,19 @@ def _metadata(solution: AnySolution) -> dict[str, dict[str, str]]:
             "horizon": repr(float(d["horizon"])),
         },
     }
+
+
+def _user_terms(solution: AnySolution) -> dict[str, str]:
+    """The terms added in Python (:class:`ntgdsl.model.model.Model`) that the plan was made with, which the mission
+    file cannot hold: ``constraint:<name>`` -> its CVXPY text, ``cost`` -> whether there is one."""
+    tr = getattr(solution, "transcription", None)
+    user = None if tr is None else tr.user
+    if user is None:
+        return {}
+    out = {f"constraint:{c.name}": "; ".join(str(k) for k in c.constraints) for c in user.constraints}
+    if user.cost is not None:
+        out["cost"] = "a quadratic cost added in Python"
+    return out
 
 
 def _attachment(m: Mission) -> tuple[str, str, bytes]:

@@ -1,0 +1,58 @@
+"""The README's Python examples, as a user copies them: each runs as it stands, and type-checks under
+``mypy --strict`` against the installed package (the library's own modules are checked by ``mypy`` in ``.ci/run``
+with the project's settings; here only the user's code is judged, as for an installed wheel)."""
+
+from __future__ import annotations
+
+import os
+import re
+import runpy
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def readme_blocks() -> list[str]:
+    """Every ```python block of the README, in order."""
+    return re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(encoding="utf-8"), re.S)
+
+
+@pytest.fixture
+def blocks(tmp_path: Path) -> list[Path]:
+    """The README's blocks as files in a scratch folder that sees the repository's missions."""
+    (tmp_path / "missions").symlink_to(ROOT / "missions")
+    out = []
+    for i, code in enumerate(readme_blocks()):
+        path = tmp_path / f"readme_block_{i}.py"
+        path.write_text(code, encoding="utf-8")
+        out.append(path)
+    return out
+
+
+def test_the_readme_has_python_examples() -> None:
+    assert len(readme_blocks()) >= 2
+
+
+def test_every_readme_example_runs(blocks: list[Path], monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(blocks[0].parent)
+    for path in blocks:
+        runpy.run_path(str(path), run_name="__main__")
+    assert (blocks[0].parent / "bridge.png").stat().st_size > 0  # the modeling example's picture
+
+
+@pytest.mark.skipif(shutil.which("mypy") is None and not os.environ.get("CI"), reason="mypy (the test extra)")
+def test_every_readme_example_passes_mypy_strict(blocks: list[Path]) -> None:
+    run = subprocess.run(
+        [sys.executable, "-m", "mypy", "--strict", "--follow-imports=silent", "--no-incremental", *map(str, blocks)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "Success: no issues found in" in run.stdout
