@@ -16,8 +16,8 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error
-from cli.layout import write_layout_next_to
+from .console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error
+from .layout import write_layout_next_to
 
 if TYPE_CHECKING:
     from ntgdsl.batch.tasks import Executor, Outcome

@@ -20,9 +20,10 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from cli.batch import JobsOption, SchedulerOption, TaskBar, executor_for
-from cli.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK, err, error, out
 from ntgdsl.errors import MissionError, TemporalInconsistency
+
+from .batch import JobsOption, SchedulerOption, TaskBar, executor_for
+from .console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK, err, error, out
 
 if TYPE_CHECKING:
     from ntgdsl.mission import Mission

@@ -12,8 +12,9 @@ from typing import Annotated
 
 import typer
 
-from cli.console import EXIT_BAD_INPUT, EXIT_OK, error, out
 from ntgdsl.errors import NtgError
+
+from .console import EXIT_BAD_INPUT, EXIT_OK, error, out
 
 
 def export(

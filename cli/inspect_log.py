@@ -13,8 +13,8 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from cli.console import EXIT_BAD_INPUT, error, out
-from cli.plan_table import plan_table
+from .console import EXIT_BAD_INPUT, error, out
+from .plan_table import plan_table
 
 if TYPE_CHECKING:
     from ntgdsl.io.mcap_ import McapSummary

@@ -13,8 +13,9 @@ from typing import Annotated, Any
 
 import typer
 
-from cli.console import EXIT_BAD_INPUT, EXIT_OK, error, out
 from ntgdsl.errors import NtgError
+
+from .console import EXIT_BAD_INPUT, EXIT_OK, error, out
 
 
 def layout_for(source: Path | None) -> dict[str, Any]:

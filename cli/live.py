@@ -16,8 +16,9 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from cli.console import EXIT_BAD_INPUT, err, error
 from ntgdsl.io.live import DEFAULT_HOST, DEFAULT_PORT, check_speed  # standard library only: `ntg --help` stays fast
+
+from .console import EXIT_BAD_INPUT, err, error
 
 if TYPE_CHECKING:
     from pathlib import Path

@@ -20,18 +20,20 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from cli.compare import compare
-from cli.console import EXIT_BAD_INPUT, EXIT_OK, err, error, out
-from cli.disjunctive import tightened_relations
-from cli.export import export
-from cli.inspect_log import inspect_log
-from cli.layout import layout
-from cli.live import with_default_port
-from cli.plot import plot
-from cli.simulate import simulate
-from cli.solve import solve
-from cli.sweep import sweep
 from ntgdsl.errors import MissionError, TemporalInconsistency
+
+from .compare import compare
+from .console import EXIT_BAD_INPUT, EXIT_OK, err, error, out
+from .disjunctive import tightened_relations
+from .examples import examples_command, mission_file
+from .export import export
+from .inspect_log import inspect_log
+from .layout import layout
+from .live import with_default_port
+from .plot import plot
+from .simulate import simulate
+from .solve import solve
+from .sweep import sweep
 
 
 class _App(typer.Typer):
@@ -48,22 +50,51 @@ app = _App(
     name="ntg",
     help="Plan cooperative multi-robot trajectories under spatial and Allen-style temporal constraints.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
 )
 
 
-@app.callback()
+@app.callback(invoke_without_command=True)
 def main(
+    ctx: typer.Context,
     verbose: Annotated[
         int, typer.Option("--verbose", "-v", count=True, help="More log output (-v info, -vv debug).")
     ] = 0,
+    version: Annotated[
+        bool, typer.Option("--version", help="Print ntg's version (with -v, also the QP backends found) and exit.")
+    ] = False,
 ) -> None:
     """ntg: trajectory generation for robot teams with temporal constraints."""
     from rich.logging import RichHandler
 
+    if version:
+        _print_version(verbose)
+        raise typer.Exit(EXIT_OK)
+    if ctx.invoked_subcommand is None:
+        out.print(ctx.get_help())
+        raise typer.Exit(EXIT_OK)
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)]
     logging.basicConfig(level=level, format="%(message)s", handlers=[RichHandler(console=err, show_path=False)])
+
+
+def _print_version(verbose: int) -> None:
+    """``ntg <version>``; with ``-v``, the Python and each QP backend's package version."""
+    from importlib import metadata
+
+    out.print(f"ntg {metadata.version('ntg')}")
+    if not verbose:
+        return
+    from ntgdsl.sqp.backends import available_backends
+
+    out.print(f"python {sys.version.split()[0]}")
+    found = available_backends()
+    for package in ("piqp", "osqp", "clarabel", "qpsolvers", "cvxpy", "numpy", "scipy"):
+        try:
+            out.print(f"{package} {metadata.version(package)}")
+        except metadata.PackageNotFoundError:
+            out.print(f"{package} (not installed)")
+    out.print(f"QP backends here: {', '.join(found)}")
 
 
 def _fmt_time(v: float) -> str:
@@ -71,8 +102,13 @@ def _fmt_time(v: float) -> str:
 
 
 @app.command()
-def check(files: Annotated[list[Path], typer.Argument(help="Mission TOML files.")]) -> None:
+def check(
+    files: Annotated[
+        list[Path], typer.Argument(help="Mission TOML files, or the names of bundled examples (see `ntg examples`).")
+    ],
+) -> None:
     """Validate missions and check their timing; print each activity's schedule bounds."""
+    files = [mission_file(f) for f in files]
     from ntgdsl.mission import load_mission
     from ntgdsl.temporal.network import check_temporal
 
@@ -191,6 +227,7 @@ app.command("layout")(layout)
 app.command("export")(export)
 app.command("simulate")(simulate)
 app.command("sweep")(sweep)
+app.command("examples")(examples_command)
 
 
 if __name__ == "__main__":  # pragma: no cover

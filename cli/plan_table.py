@@ -7,7 +7,7 @@ from typing import Any
 from rich.markup import escape
 from rich.table import Table
 
-from cli.disjunctive import choices_caption
+from .disjunctive import choices_caption
 
 
 def plan_table(d: dict[str, Any], title: str) -> Table:

@@ -13,8 +13,9 @@ from typing import Annotated
 
 import typer
 
-from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error, out
 from ntgdsl.errors import NtgError
+
+from .console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error, out
 
 
 def plot(

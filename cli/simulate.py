@@ -16,8 +16,10 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 from rich.markup import escape
 
-from cli.console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, ctrl_c_exits, err, error, out, print_json
-from cli.live import (
+from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
+
+from .console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, ctrl_c_exits, err, error, out, print_json
+from .live import (
     DEFAULT_HOST,
     HostOption,
     LingerOption,
@@ -27,7 +29,6 @@ from cli.live import (
     live_view,
     play,
 )
-from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
 
 if TYPE_CHECKING:
     from ntgdsl.mission import Mission

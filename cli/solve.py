@@ -15,9 +15,12 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from cli.batch import JobsOption, SchedulerOption, executor_for, solve_files
-from cli.console import EXIT_BAD_INPUT, ctrl_c_exits, err, error, out, print_json
-from cli.live import (
+from ntgdsl.errors import MissionError
+
+from .batch import JobsOption, SchedulerOption, executor_for, solve_files
+from .console import EXIT_BAD_INPUT, ctrl_c_exits, err, error, out, print_json
+from .examples import mission_file
+from .live import (
     DEFAULT_HOST,
     HostOption,
     LingerOption,
@@ -28,8 +31,7 @@ from cli.live import (
     play,
     waits_for_a_viewer,
 )
-from cli.plan_table import plan_table
-from ntgdsl.errors import MissionError
+from .plan_table import plan_table
 
 if TYPE_CHECKING:
     from ntgdsl.io.live import LiveServer
@@ -45,7 +47,9 @@ class Mode(StrEnum):
 
 
 def solve(
-    files: Annotated[list[Path], typer.Argument(help="Mission TOML files.")],
+    files: Annotated[
+        list[Path], typer.Argument(help="Mission TOML files, or the names of bundled examples (see `ntg examples`).")
+    ],
     backend: Annotated[
         str | None, typer.Option("--backend", "-b", help="QP backend (see `ntg backends`); default: the mission's.")
     ] = None,
@@ -97,6 +101,7 @@ def solve(
     iterate's paths on /scene), then the written log is played once at --speed.
     """
     _check_backend(backend)
+    files = [mission_file(f) for f in files]
     if with_layout and no_log:
         error("--layout is written next to the log; drop --no-log")
         raise typer.Exit(EXIT_BAD_INPUT)

@@ -22,9 +22,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from cli.batch import JobsOption, SchedulerOption, TaskBar, executor_for
-from cli.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_NO_SOLUTION, EXIT_OK, err, error, out
 from ntgdsl.errors import MissionError, TemporalInconsistency
+
+from .batch import JobsOption, SchedulerOption, TaskBar, executor_for
+from .console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_NO_SOLUTION, EXIT_OK, err, error, out
 
 if TYPE_CHECKING:
     from ntgdsl.mission import Mission

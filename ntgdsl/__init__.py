@@ -131,8 +131,8 @@ __all__ = [
 
 
 class _Package(types.ModuleType):
-    """The package: exports resolved on first use. ``ntgdsl.solve`` stays the function even once the
-    submodule ``ntgdsl.solve`` is imported (the import system would set the attribute to the module)."""
+    """The package: exports resolved on first use. ``ntgdsl.solve`` and ``ntgdsl.verify`` stay the functions even once
+    the submodules of those names are imported (the import system would set the attributes to the modules)."""
 
     def __getattr__(self, name: str) -> Any:
         if name not in _EXPORTS:
@@ -142,8 +142,8 @@ class _Package(types.ModuleType):
         return value
 
     def __setattr__(self, name: str, value: Any) -> None:
-        if name in _EXPORTS and isinstance(value, types.ModuleType) and value.__name__ == _EXPORTS[name]:
-            return  # the submodule named like its function (ntgdsl.solve): keep the function
+        if name in _EXPORTS and isinstance(value, types.ModuleType) and value.__name__ == f"{__name__}.{name}":
+            return  # a submodule named like an export (ntgdsl.solve, ntgdsl.verify): keep the export
         super().__setattr__(name, value)
 
     def __dir__(self) -> list[str]:

@@ -41,7 +41,7 @@ def solve(
     first_radius_feasible: float | None = None,
     validate: bool = True,
 ) -> Solution:
-    """Plan a validated mission.
+    """Plan a mission.
 
     A mission with disjunctive relations (``relation = ["before", "after"]``) is planned by
     :func:`ntgdsl.solution.branch_and_bound.branch_and_bound`: the best choice of one relation per such statement.

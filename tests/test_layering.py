@@ -16,6 +16,8 @@ import ast
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parent.parent
 PACKAGES = ("ntgdsl", "cli")
 MAX_LINES = 500
@@ -188,6 +190,7 @@ def backward_imports(graph: dict[str, set[str]]) -> list[str]:
 # --------------------------------------------------------------------------- tests
 
 
+@pytest.mark.slow
 def test_the_scan_sees_lazy_and_type_checking_imports_and_the_packages_they_run():
     """A function-level import, one under TYPE_CHECKING and the packages an import runs are all edges."""
     tree = ast.parse("def f():\n    import a.b\nif TYPE_CHECKING:\n    from c import d\n")
@@ -206,12 +209,14 @@ def test_every_module_has_a_stage():
     assert not [m for m in module_files() if stage_of(m) < 0]
 
 
+@pytest.mark.slow
 def test_stages_import_only_earlier_stages():
     """No module imports a module of a later stage of the pipeline (mission -> ... -> report -> cli)."""
     bad = backward_imports(import_graph())
     assert not bad, "imports against the pipeline:\n" + "\n".join(bad)
 
 
+@pytest.mark.slow
 def test_no_import_cycle():
     """No import cycle among the project's modules, counting lazy and TYPE_CHECKING imports and packages run."""
     graph = import_graph()
@@ -227,6 +232,7 @@ def test_no_module_over_500_lines():
     assert not over, f"modules over {MAX_LINES} lines (split them by concept): {over}"
 
 
+@pytest.mark.slow
 def test_no_function_over_80_lines():
     """Every function of ntgdsl/ and cli/ has at most 80 lines, docstring included."""
     over = long_functions()
@@ -243,6 +249,7 @@ def test_the_top_of_the_package_is_short():
     assert len(top) <= MAX_TOP_ENTRIES, sorted(top)
 
 
+@pytest.mark.slow
 def test_terms_do_not_import_models_and_models_do_not_import_terms():
     """Constraint terms and dynamics models are apart: models declare their bounds as data, the terms' package
     (:func:`ntgdsl.transcription.terms.build_terms`) reads them."""
@@ -252,6 +259,7 @@ def test_terms_do_not_import_models_and_models_do_not_import_terms():
     assert not {m: graph[m] & terms for m in models if graph[m] & terms}
 
 
+@pytest.mark.slow
 def test_the_sqp_needs_no_mission():
     """The SQP loop, its QP model and its backends reach nothing of the mission or its transcription: they work
     on the small problem interface of :mod:`ntgdsl.sqp.problem`."""

@@ -22,6 +22,7 @@ from pydantic import BaseModel, ValidationError
 
 from ntgdsl.errors import MissionError, Problem
 from ntgdsl.mission.checks import mission_problems, validate_mission
+from ntgdsl.mission.examples import close_examples
 from ntgdsl.mission.relations import ALLEN_RELATIONS, RELATION_ERROR
 from ntgdsl.mission.schema import DEFAULT_DYNAMICS, ROBOT_CLASSES, Mission, Robot
 
@@ -45,7 +46,7 @@ def load_mission(path: str | Path) -> Mission:
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise MissionError(source, [Problem("", "no such file")]) from None
+        raise MissionError(source, [Problem("", "no such file" + _example_hint(path))]) from None
     except IsADirectoryError:
         raise MissionError(source, [Problem("", "is a directory, expected a mission .toml file")]) from None
     except OSError as e:
@@ -76,6 +77,14 @@ def as_mission(mission: object, entry: str, validate: bool = True) -> Mission:
         f"{entry} takes a Mission (ntgdsl.load_mission, or built with ntgdsl.mission's classes) or the path of a "
         f"mission .toml file, not {type(mission).__name__}"
     )
+
+
+def _example_hint(path: Path) -> str:
+    """For a missing mission file: the bundled examples of a name like it, or where to find them."""
+    like = close_examples(path.name)
+    if like:
+        return f" (bundled examples of a name like it: {', '.join(like)}; `ntg examples --copy DIR` copies them)"
+    return " (`ntg examples` lists the bundled example missions)"
 
 
 def loads_mission(text: str, source: str = "<string>") -> Mission:

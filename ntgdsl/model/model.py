@@ -129,7 +129,7 @@ class Model:
         Returns
         -------
         cvxpy.Expression
-            (len(tau), 2): row k is [x, y] at tau[k] [m]; affine in the coefficients.
+            (len(tau), 2): row k is the position (x, y) [m] at tau[k]; affine in the coefficients.
         """
         return self.derivative(robot, segment, tau, 0)
 

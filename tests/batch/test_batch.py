@@ -157,6 +157,7 @@ def _dask(cluster, **kw):
     return DaskCluster(cluster.scheduler_address, **kw)
 
 
+@pytest.mark.slow
 def test_dask_gives_the_serial_results(cluster, serial_records):
     """On a LocalCluster: the same records as serially, in input order; the bad file is `invalid`, the others
     planned."""
@@ -169,6 +170,7 @@ def test_dask_gives_the_serial_results(cluster, serial_records):
     assert _records(out) == serial_records
 
 
+@pytest.mark.slow
 def test_dask_worker_killed_mid_task_is_retried_once(cluster, tmp_path):
     """SIGKILL of the Dask worker process running a task: it runs again elsewhere and succeeds; nothing else is lost."""
     marker = tmp_path / "pid"
@@ -190,6 +192,7 @@ def test_dask_worker_killed_mid_task_is_retried_once(cluster, tmp_path):
     assert [out[0].value, out[2].value, out[3].value] == [4, 9, 16]
 
 
+@pytest.mark.slow
 def test_dask_task_that_always_kills_its_worker_is_lost(cluster):
     """On Dask too: a task killing every worker it runs on is LOST after 2 attempts; the others finish."""
     tasks = [Task(faults.square, (2,)), Task(faults.die, (3,)), Task(faults.fail, ("bad",)), Task(faults.square, (5,))]
@@ -201,6 +204,7 @@ def test_dask_task_that_always_kills_its_worker_is_lost(cluster):
     assert (out[0].value, out[3].value) == (4, 25)
 
 
+@pytest.mark.slow
 def test_dask_unreachable_scheduler_is_a_batch_error():
     """A scheduler address nobody listens on gives a BatchError saying what to check."""
     pytest.importorskip("distributed", reason="dask[distributed] not installed (pip install 'ntg[cluster]')")

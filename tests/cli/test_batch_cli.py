@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 import missions as small
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.mission import loads_mission
 from ntgdsl.mission.variants import rotated, rotation_of, shifted, variant
 
@@ -54,6 +54,7 @@ def test_solve_jobs_2_matches_jobs_1_with_a_bad_file(tmp_path, batch):
     assert line["log"] == str(tmp_path / "logs2" / "one.mcap")
 
 
+@pytest.mark.slow
 def test_solve_on_a_dask_cluster_matches_serial(tmp_path, batch, dask_cluster):
     """--scheduler tcp://…: the same lines as in this process, and the same exit code."""
     serial = runner.invoke(app, ["solve", *batch, "--json", "--no-log"])
@@ -77,6 +78,7 @@ def test_solve_tables_keep_input_order(tmp_path, batch):
         (["--jobs", "0"], "--jobs"),
     ],
 )
+@pytest.mark.slow
 def test_solve_bad_batch_options_exit_2(batch, args, message, monkeypatch):
     """An unreachable scheduler, --jobs with a remote scheduler, or --jobs 0 are usage errors."""
     if "--scheduler" in args and "cannot reach" in message:
@@ -86,6 +88,7 @@ def test_solve_bad_batch_options_exit_2(batch, args, message, monkeypatch):
     assert res.exit_code == 2 and message in res.output
 
 
+@pytest.mark.slow
 def test_compare_jobs_2_reports_the_parallel_runs(tmp_path, batch):
     """ntg compare --jobs 2: every run as with one job, and the report says two ran at a time."""
     out = tmp_path / "report"
@@ -135,6 +138,7 @@ def _rows(directory) -> dict[str, dict]:
     return rows
 
 
+@pytest.mark.slow
 def test_sweep_seeds_are_reproducible(tmp_path, dask_cluster):
     """ntg sweep in this process and on a LocalCluster: the same copies and results per seed; --only SEED
     solves that copy alone, the same again; the report, CSV, JSON and three figures are written."""
@@ -159,6 +163,7 @@ def test_sweep_seeds_are_reproducible(tmp_path, dask_cluster):
     assert "2 worker processes" in (tmp_path / "b" / "report.md").read_text(encoding="utf-8")
 
 
+@pytest.mark.slow
 def test_sweep_failures_are_listed_with_their_seeds(tmp_path):
     """Copies stopped by a tiny iteration limit: exit 1, each listed with its seed and the --only command."""
     mission = tmp_path / "tight.toml"

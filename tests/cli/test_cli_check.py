@@ -13,7 +13,7 @@ import jsonschema
 import pytest
 from typer.testing import CliRunner
 
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.errors import MissionError
 from ntgdsl.mission import loads_mission
 
@@ -58,6 +58,7 @@ def test_schema_is_a_json_schema_that_accepts_the_paper_mission(paper_mission_pa
     cls(schema).validate(data)
 
 
+@pytest.mark.slow
 def test_schema_rejects_what_the_loader_rejects(mission_dict, to_toml) -> None:
     """A misspelt key, a bad relation or a 3-vector fail the schema as they fail the loader."""
     schema = _schema()
@@ -148,18 +149,23 @@ def test_check_without_files_is_a_usage_error() -> None:
     assert "Traceback" not in r.output
 
 
+@pytest.mark.slow
 def test_check_as_a_process(paper_mission_path: Path, tmp_path: Path) -> None:
     """Run as a real process, a bad file exits 2 with the error on stderr and no traceback; a good one exits 0."""
     bad = tmp_path / "bad.toml"
     bad.write_text("[mission]\nname = 'x'\n", encoding="utf-8")
     proc = subprocess.run(
-        [sys.executable, "-m", "cli.main", "check", str(bad)], capture_output=True, text=True, cwd=tmp_path, check=False
+        [sys.executable, "-m", "ntg_cli.main", "check", str(bad)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=False,
     )
     assert proc.returncode == 2
     assert f"{bad}: robots: a mission needs at least one [[robots]] entry" in proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
     good = subprocess.run(
-        [sys.executable, "-m", "cli.main", "check", str(paper_mission_path)],
+        [sys.executable, "-m", "ntg_cli.main", "check", str(paper_mission_path)],
         capture_output=True,
         text=True,
         cwd=tmp_path,

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 import missions as small
 import ntgdsl
-from cli.main import app
+from ntg_cli.main import app
 
 runner = CliRunner()
 
@@ -24,6 +24,7 @@ def mission_file(tmp_path):
     return path
 
 
+@pytest.mark.slow
 def test_compare_writes_report_csv_json_and_figures(tmp_path, mission_file):
     """piqp and cvxpy, 2 repeats, isolated worker: report.md with its tables and PNGs, a CSV/JSON row per run."""
     out = tmp_path / "report"
@@ -73,6 +74,7 @@ def test_compare_writes_report_csv_json_and_figures(tmp_path, mission_file):
     assert "piqp" in res.stdout and "report:" in res.stdout
 
 
+@pytest.mark.slow
 def test_compare_failing_and_unknown_backends_are_rows(tmp_path, mission_file, monkeypatch):
     """In-process: a backend raising and an unknown name are failed rows; piqp still succeeds; exit 0."""
     real = ntgdsl.solve
@@ -111,6 +113,7 @@ def test_compare_bad_mission_exits_2_before_solving(tmp_path, mission_file):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_compare_modes_side_by_side(tmp_path):
     """--modes centralized,distributed: each backend in each mode is a column; the distributed rows carry their
     rounds and messages, and both plans pass the checker (a mission whose modules share no coupling: the costs

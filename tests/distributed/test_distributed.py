@@ -60,6 +60,7 @@ def test_without_couplings_each_robot_gets_its_own_centralized_plan():
     assert d.cost == pytest.approx(total, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_paper_mission_coupled_times_agree_and_the_joint_plan_verifies():
     path = MISSIONS / "lian_murray_2003.toml"
     m = ntgdsl.load_mission(path)
@@ -370,6 +371,7 @@ def test_solve_distributed_takes_a_runner():
     assert len(calls) == len(d.rounds) - 1
 
 
+@pytest.mark.slow
 def test_cli_distributed_json_and_log_rounds(tmp_path):
     """``ntg solve --mode distributed --json`` gives the mode and one figure per round; the log carries the same
     rounds on /solver/rounds, every message valid against its stored schema (which the viewer can read)."""
@@ -379,7 +381,7 @@ def test_cli_distributed_json_and_log_rounds(tmp_path):
     from typer.testing import CliRunner
     from viewer_schema import viewer_accepts
 
-    from cli.main import app
+    from ntg_cli.main import app
     from ntgdsl.io.mcap_ import iter_messages
 
     src = tmp_path / "pair.toml"
@@ -402,6 +404,7 @@ def test_cli_distributed_json_and_log_rounds(tmp_path):
     assert "ntg.Round" in seen
 
 
+@pytest.mark.slow
 def test_cli_distributed_modules_on_worker_processes(tmp_path):
     """``--mode distributed --jobs 2``: each round's modules run on two worker processes; the plan is the one made
     in this process (the rounds do not depend on where the modules run)."""
@@ -409,7 +412,7 @@ def test_cli_distributed_modules_on_worker_processes(tmp_path):
 
     from typer.testing import CliRunner
 
-    from cli.main import app
+    from ntg_cli.main import app
 
     src = tmp_path / "pair.toml"
     src.write_text(small.two_robots_before())

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.errors import ExportError
 from ntgdsl.io.export import COLUMNS, sample_log, write_table
 from ntgdsl.io.mcap_ import EPOCH_NS, read_mcap, write_mcap
@@ -67,6 +67,7 @@ def _read(path: Path, fmt: str) -> list[dict]:
         ),
     ],
 )
+@pytest.mark.slow
 def test_export_round_trip_equals_the_state_messages(logged, tmp_path: Path, fmt: str) -> None:
     """`ntg export LOG -o FILE` writes one row per robot and state message, with exactly the message's t, x, y,
     vx, vy and segment; kind and activity from the plan; heading only for the unicycle."""
@@ -97,6 +98,7 @@ def test_export_round_trip_equals_the_state_messages(logged, tmp_path: Path, fmt
     assert not list(tmp_path.glob(".*.tmp"))  # written atomically: no temporary file left
 
 
+@pytest.mark.slow
 def test_export_at_another_rate(logged) -> None:
     """--rate 5 on a 10-Hz log hits only logged ticks, so every value is a message's; at 25 Hz the logged ticks
     still equal their messages and the positions between them stay within 0.2 m of the plan."""
@@ -124,6 +126,7 @@ def test_export_at_another_rate(logged) -> None:
         assert math.cos(r["heading"] - math.atan2(r["vy"], r["vx"])) > 0.99
 
 
+@pytest.mark.slow
 def test_parquet_without_pyarrow_is_a_clear_error(logged, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Without pyarrow, --format parquet exits 2 saying what to install, and writes nothing."""
     _, path = logged

@@ -22,8 +22,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from cli.live import DEFAULT_PORT, with_default_port
-from cli.main import app
+from ntg_cli.live import DEFAULT_PORT, with_default_port
+from ntg_cli.main import app
 from ntgdsl.io.live import SUBPROTOCOL
 
 needs_sdk = pytest.mark.skipif(
@@ -97,7 +97,9 @@ def run_live(
     files (a pipe nobody reads could fill and stall it)."""
     out_file, err_file = folder / "stdout.txt", folder / "stderr.txt"
     with out_file.open("w") as o, err_file.open("w") as e:
-        proc = subprocess.Popen([sys.executable, "-m", "cli.main", *args, "--live", "0"], cwd=REPO, stdout=o, stderr=e)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "ntg_cli.main", *args, "--live", "0"], cwd=REPO, stdout=o, stderr=e
+        )
     try:
         channels, frames = asyncio.run(_watch(listening_port(err_file, proc, timeout), timeout))
         proc.wait(timeout=timeout)
@@ -136,6 +138,7 @@ def assert_valid(received: dict, topics: list[str]) -> None:
             validator.validate(json.loads(payload))
 
 
+@pytest.mark.slow
 @needs_sdk
 def test_simulate_live_streams_the_log_it_writes(tmp_path: Path) -> None:
     """`ntg simulate --live` advertises every channel of its log and sends every message of it (states, scene,
@@ -172,6 +175,7 @@ def test_simulate_live_streams_the_log_it_writes(tmp_path: Path) -> None:
     assert received[("/scene",)]["schemaName"] == "foxglove.SceneUpdate"
 
 
+@pytest.mark.slow
 @needs_sdk
 def test_solve_live_streams_every_iteration_then_the_plan(tmp_path: Path) -> None:
     """`ntg solve --live` sends one /solver/iterations message per SQP iteration (as many as the run reports) with
@@ -203,6 +207,7 @@ def test_solve_live_streams_every_iteration_then_the_plan(tmp_path: Path) -> Non
     assert_valid(received, sorted(t for t in received if isinstance(t, str)))
 
 
+@pytest.mark.slow
 @needs_sdk
 @pytest.mark.parametrize("command", ["simulate", "solve"])
 def test_port_in_use_exits_2_naming_it(command: str, tmp_path: Path) -> None:
@@ -215,7 +220,7 @@ def test_port_in_use_exits_2_naming_it(command: str, tmp_path: Path) -> None:
             [
                 sys.executable,
                 "-m",
-                "cli.main",
+                "ntg_cli.main",
                 command,
                 str(POPUP),
                 "-o",
@@ -282,6 +287,7 @@ def test_live_alone_means_the_default_port() -> None:
     assert with_default_port(["solve", "--", "--live"]) == ["solve", "--", "--live"]
 
 
+@pytest.mark.slow
 @needs_sdk
 def test_ctrl_c_stops_cleanly_with_the_log_complete(tmp_path: Path) -> None:
     """Ctrl+C while the live view waits for a viewer: exit 130, no traceback, the log written and readable."""
@@ -289,7 +295,19 @@ def test_ctrl_c_stops_cleanly_with_the_log_complete(tmp_path: Path) -> None:
 
     log = tmp_path / "popup.mcap"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "cli.main", "simulate", str(POPUP), "--period", "100", "-o", str(log), "--live", "0"],
+        [
+            sys.executable,
+            "-m",
+            "ntg_cli.main",
+            "simulate",
+            str(POPUP),
+            "--period",
+            "100",
+            "-o",
+            str(log),
+            "--live",
+            "0",
+        ],
         cwd=REPO,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

@@ -18,7 +18,7 @@ import pytest
 from typer.testing import CliRunner
 from viewer_schema import viewer_accepts
 
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.io.mcap_ import (
     EPOCH_NS,
     ITERATION_STEP_NS,
@@ -73,6 +73,7 @@ def paper(tmp_path_factory: pytest.TempPathFactory) -> tuple[Solution, Path]:
 # --------------------------------------------------------------------------- file contents
 
 
+@pytest.mark.slow
 def test_every_message_validates_against_the_schema_stored_in_the_file(logged) -> None:
     """Every message of every channel validates against its channel's schema, read back from the file."""
     _, path, _ = logged
@@ -302,6 +303,7 @@ def test_metadata_and_attachment(logged) -> None:
     assert log.mission().model_dump() == sol.mission.model_dump()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(_pymcap_cli() is None, reason="pymcap-cli not installed (pip install pymcap-cli)")
 def test_pymcap_cli_doctor_accepts_the_file(logged) -> None:
     """An independent reader (`pymcap-cli doctor`) finds no error in the file."""
@@ -461,6 +463,7 @@ def test_failed_write_leaves_no_file_and_no_temp_file(
     assert list(target.parent.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_failed_write_keeps_the_previous_log(paper, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A failed rewrite leaves an existing log under the final name untouched."""
     import ntgdsl.io.mcap_.writer as mcap_mod
@@ -504,6 +507,7 @@ def test_rate_sets_the_tick_spacing(paper, tmp_path: Path) -> None:
     assert len(t) == math.floor(sol.horizon * 2) + 1 + (sol.horizon * 2 % 1 > 1e-9)
 
 
+@pytest.mark.slow
 def test_non_converged_plan_is_logged_with_its_status(tmp_path: Path) -> None:
     """A plan stopped at the iteration limit is still logged; /plan and the result record say so."""
     text = PAPER.read_text(encoding="utf-8").replace("[spline]", "[solver]\nmax_iterations = 2\n\n[spline]", 1)
@@ -522,6 +526,7 @@ def test_non_converged_plan_is_logged_with_its_status(tmp_path: Path) -> None:
 # --------------------------------------------------------------------------- reading errors
 
 
+@pytest.mark.slow
 def test_non_finite_floats_are_left_out_and_the_message_still_validates(
     paper, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -592,6 +597,7 @@ def test_layout_fitted_to_a_mission_lists_its_robots(tmp_path: Path, mission_tom
 # --------------------------------------------------------------------------- CLI
 
 
+@pytest.mark.slow
 def test_cli_solve_writes_the_log_to_a_directory(tmp_path: Path) -> None:
     """`ntg solve --out DIR` writes DIR/<stem>.mcap and prints its path; --json adds a "log" key."""
     r = runner.invoke(app, ["solve", str(PAPER), "-b", "piqp", "--out", str(tmp_path / "d")])
@@ -606,6 +612,7 @@ def test_cli_solve_writes_the_log_to_a_directory(tmp_path: Path) -> None:
     assert "log:" not in r.stdout
 
 
+@pytest.mark.slow
 def test_cli_solve_default_directory_and_no_log(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Without --out the log goes to logs/<stem>.mcap; --no-log writes nothing."""
     monkeypatch.chdir(tmp_path)

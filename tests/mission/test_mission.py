@@ -698,9 +698,22 @@ def test_empty_file(tmp_path: Path, content: str) -> None:
 
 
 def test_missing_file(tmp_path: Path) -> None:
-    """A path that does not exist is reported as no such file."""
+    """A path that does not exist is reported as no such file, with where the bundled examples are."""
     p = tmp_path / "nope.toml"
-    with pytest.raises(MissionError, match="^" + re.escape(f"{p}: no such file") + "$"):
+    hint = " (`ntg examples` lists the bundled example missions)"
+    with pytest.raises(MissionError, match="^" + re.escape(f"{p}: no such file{hint}") + "$"):
+        load_mission(p)
+
+
+def test_a_missing_file_named_like_an_example_names_the_example(tmp_path: Path) -> None:
+    p = tmp_path / "unicycle_patrl.toml"
+    with pytest.raises(
+        MissionError,
+        match=re.escape(
+            f"{p}: no such file (bundled examples of a name like it: "
+            "unicycle_patrol; `ntg examples --copy DIR` copies them)"
+        ),
+    ):
         load_mission(p)
 
 

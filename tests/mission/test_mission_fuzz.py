@@ -14,11 +14,12 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl import loads_mission
 from ntgdsl.errors import MissionError, TemporalInconsistency
 from ntgdsl.mission import (
@@ -165,6 +166,7 @@ def _load_or_reject(doc: dict[str, Any]) -> Mission | None:
 _ROBOT2 = copy.deepcopy(PAPER["robots"][1])
 
 
+@pytest.mark.slow
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(doc=mutated_paper())
 @example(doc={**PAPER, "robots": [-0.0, _ROBOT2]})
@@ -176,6 +178,7 @@ def test_mutated_paper_mission_loads_or_is_rejected(doc: dict[str, Any]) -> None
     _load_or_reject(doc)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(doc=random_documents)
 def test_random_document_loads_or_is_rejected(doc: dict[str, Any]) -> None:
@@ -183,6 +186,7 @@ def test_random_document_loads_or_is_rejected(doc: dict[str, Any]) -> None:
     _load_or_reject(doc)
 
 
+@pytest.mark.slow
 @settings(max_examples=100, deadline=None)
 @given(doc=mutated_paper())
 def test_mutated_paper_mission_as_toml_text(doc: dict[str, Any], to_toml) -> None:

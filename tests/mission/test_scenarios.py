@@ -100,6 +100,7 @@ def _robots_per_separation_row(tr, qp, kinds) -> np.ndarray:
     return np.array(counts)
 
 
+@pytest.mark.slow
 def test_a_dense_qp_splits_its_far_rows_robot_by_robot() -> None:
     """24 robots crossing the centre: the first QP's separation rows couple more than 6 pairs per robot, so rows
     far from active touch one robot each and rows near active (the jam at the centre) both robots; the plan
@@ -157,6 +158,7 @@ def _without_broad_phase(term: SeparationTerm, v: np.ndarray) -> tuple[np.ndarra
         term._cache = None
 
 
+@pytest.mark.slow
 @settings(max_examples=25)
 @given(scene=scenes())
 def test_broad_phase_never_drops_a_pair_that_comes_close(scene) -> None:
@@ -224,6 +226,7 @@ def _empty_result():
     return SqpResult(Status.CONVERGED, np.zeros(0), 0.0, 0.0, [], [], "none", 0.0)
 
 
+@pytest.mark.slow
 def test_stall_test_never_stops_at_an_infeasible_iterate() -> None:
     """A mission the solver cannot make feasible (two robots forced into one small target at once) stalls:
     its merit stops falling, but the stall test must not call it converged; on feasible scenarios a
@@ -239,6 +242,7 @@ def test_stall_test_never_stops_at_an_infeasible_iterate() -> None:
             assert sol.result.violation <= mission.solver_scales.feasibility_tolerance
 
 
+@pytest.mark.slow
 def test_a_tighter_stall_tolerance_goes_further_down_the_tail() -> None:
     """``[solver] stall_tolerance`` ends the linear tail of many contacts: 8 crossing robots stop by it at the
     default, and a tighter one takes more steps to a plan no dearer; both pass the independent checker."""
@@ -301,6 +305,7 @@ def test_keeping_right_leaves_unjammed_and_formation_transits_alone(mission: str
         assert np.array_equal(np.array(kept[g]), np.array(straight[g])), tr.timeline.segments[g].name
 
 
+@pytest.mark.slow
 def test_sixteen_robot_swap_converges_in_few_iterations() -> None:
     """The 16-robot swap (34 SQP iterations from straight-line guesses): at most 25, verified at every instant."""
     sol = ntgdsl.solve(scenarios.swap(16))

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 from typer.testing import CliRunner
 
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.errors import MissionError
 from ntgdsl.mission import Target, load_mission, mission_from_dict
 from ntgdsl.mission.static_checks import offset_fits, polygon_diameter

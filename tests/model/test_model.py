@@ -94,6 +94,7 @@ def test_wrong_names_list_the_valid_ones():
 # --------------------------------------------------------------------------- compilation
 
 
+@pytest.mark.slow
 def test_compiled_rows_equal_cvxpys_evaluation():
     """Every compiled row block A v - upper equals CVXPY's own value of lhs - rhs at random points, and
     QuadraticCost equals CVXPY's value of the cost."""
@@ -285,6 +286,7 @@ def test_violated_user_constraint_fails_its_check():
     assert "too_short" in report["user:too_short"].detail
 
 
+@pytest.mark.slow
 def test_solution_works_as_any_plan(tmp_path):
     """A Model's solution writes an MCAP log that reads back, plots, and gives the same JSON object."""
     from ntgdsl.io.mcap_ import read_mcap, write_mcap
@@ -375,6 +377,7 @@ def test_model_validates_the_mission():
         Model(bad)
 
 
+@pytest.mark.slow
 def test_corridor_example_runs(tmp_path, capsys):
     """examples/corridor.py plans the paper mission with its corridor, verifies it and writes its three pictures
     where it is told (nothing into the repository)."""

@@ -10,7 +10,7 @@ import matplotlib
 import pytest
 from typer.testing import CliRunner
 
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.errors import MissionError
 from ntgdsl.io.mcap_ import McapLog, read_mcap, write_mcap
 from ntgdsl.mission import load_mission
@@ -44,6 +44,7 @@ def _svg_text(path: Path) -> str:
     return re.sub(r"\s+", " ", path.read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow
 def test_plot_solution_writes_a_png(paper, tmp_path: Path) -> None:
     """plot_solution writes a valid, non-empty PNG (parent directories created)."""
     sol, _ = paper
@@ -52,6 +53,7 @@ def test_plot_solution_writes_a_png(paper, tmp_path: Path) -> None:
     assert w > 800 and h > 800 and out.stat().st_size > 20_000
 
 
+@pytest.mark.slow
 def test_plot_shows_targets_relations_activities_and_positions(paper, tmp_path: Path) -> None:
     """The figure names every target, robot base and activity, both relations, and annotates positions at the chosen
     times."""
@@ -82,6 +84,7 @@ def test_plot_shows_targets_relations_activities_and_positions(paper, tmp_path: 
     assert svg.count("t = 26.50 s, ") == 3
 
 
+@pytest.mark.slow
 def test_plot_log_matches_the_solution(paper, tmp_path: Path) -> None:
     """plot_log draws from the log alone; positions at ticks equal the solution's."""
     sol, path = paper
@@ -95,6 +98,7 @@ def test_plot_log_matches_the_solution(paper, tmp_path: Path) -> None:
     png_size(plot_log(log, tmp_path / "log.png"))
 
 
+@pytest.mark.slow
 def test_plot_log_without_a_usable_mission_still_draws(paper, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """If the stored mission TOML is unusable, the paths and timeline are still drawn (no relations)."""
     _, path = paper
@@ -124,6 +128,7 @@ def test_plot_rejects_bad_times(paper, tmp_path: Path, at: list[float]) -> None:
     assert not (tmp_path / "x.png").exists()
 
 
+@pytest.mark.slow
 def test_cli_plot_from_mcap(paper, tmp_path: Path) -> None:
     """`ntg plot FILE.mcap -o out.png --at 17.45,26.5` writes a valid PNG."""
     _, path = paper
@@ -135,6 +140,7 @@ def test_cli_plot_from_mcap(paper, tmp_path: Path) -> None:
     assert w > 0 and h > 0 and out.stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_cli_plot_from_toml_solves_first(tmp_path: Path) -> None:
     """`ntg plot MISSION.toml -o out.png` solves the mission (piqp) and writes a valid PNG."""
     out = tmp_path / "from_toml.png"
@@ -233,6 +239,7 @@ def drawn(plans, tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[st
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(PICTURES))
 def test_pictures_raise_no_matplotlib_warning(drawn, name: str) -> None:
     """The paper mission, 4 mixed robots at 6 times, a formation, an infeasible plan and swaps of 16 and 64
@@ -330,6 +337,7 @@ def test_placed_labels_never_overlap() -> None:
         assert not any(a.overlaps(b) for b in boxes[i + 1 :])
 
 
+@pytest.mark.slow
 def test_cli_plot_at_past_the_horizon_exits_2_naming_it(paper, tmp_path: Path) -> None:
     """`ntg plot LOG --at 200` on a 26.8-s plan exits 2, names the horizon, and writes no image."""
     sol, path = paper
@@ -343,6 +351,7 @@ def test_cli_plot_at_past_the_horizon_exits_2_naming_it(paper, tmp_path: Path) -
     png_size(plot_solution(sol, out, at=[0.0, sol.horizon]))  # both ends are fine
 
 
+@pytest.mark.slow
 def test_timeline_shows_the_chosen_relations(tmp_path: Path) -> None:
     """A disjunctive statement is drawn as the relation the branch and bound chose, labelled '(chosen)', in the
     picture of the solution and in that of its log."""

@@ -409,6 +409,7 @@ def test_a_held_robot_stands_still_and_the_others_wait(paper):
     assert sched["uav1.strike_c"] == pytest.approx(sched["uav3.strike_c"], abs=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, at", [("lian_murray_2003_double_integrator", 9.5), ("unicycle_patrol", 22.0)])
 def test_models_with_a_state_start_as_the_plan_has_them(name, at):
     """A double integrator re-starts with its planned velocity, a unicycle with its planned heading."""
@@ -474,6 +475,7 @@ def test_a_start_that_holds_every_row_gets_the_smaller_first_box(paper):
     assert sq.solve(off).history[0].rows == Sqp(tr, make_backend("piqp")).build_qp(off, trust_radius=near)[0].m
 
 
+@pytest.mark.slow
 def test_a_double_integrator_off_its_planned_velocity_keeps_the_missions_trust_radius():
     from ntgdsl.replanning.replan import near_radius
 

@@ -15,7 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 import ntgdsl
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.errors import EventsError
 from ntgdsl.io.mcap_ import read_mcap
 from ntgdsl.io.mcap_.layout import log_layout
@@ -174,6 +174,7 @@ def test_a_stopped_robot_postpones_its_plan():
 # --------------------------------------------------------------------------- end to end, read back
 
 
+@pytest.mark.slow
 def test_json_lines_are_one_per_replan_then_a_summary(simulated):
     """--json: a replan line per planning call (the first solve too), then the summary."""
     log, lines, _ = simulated
@@ -258,6 +259,7 @@ def test_the_final_plan_keeps_every_relation(simulated, paper_mission):
             assert e - s >= act.min_duration - 1e-6
 
 
+@pytest.mark.slow
 def test_the_log_holds_replans_scene_updates_and_events(simulated):
     """/replan one per planning call, /plan as many, /scene updated when the zone appears, /log the events."""
     log, lines, lg = simulated
@@ -289,12 +291,14 @@ def _validate_every_message(path: Path) -> set[str]:
     return seen
 
 
+@pytest.mark.slow
 def test_every_message_validates_against_its_schema(simulated):
     """The simulation log's messages, /replan included, validate against the schemas stored in the file."""
     log, _, _ = simulated
     assert "ntg.Replan" in _validate_every_message(log)
 
 
+@pytest.mark.slow
 def test_plot_and_layout_of_a_simulation_log(simulated, tmp_path):
     """`ntg plot` draws a simulation log (executed over first plan, zones with times); its layout plots re-solves."""
     log, _, _ = simulated
@@ -308,6 +312,7 @@ def test_plot_and_layout_of_a_simulation_log(simulated, tmp_path):
     ]
 
 
+@pytest.mark.slow
 def test_the_popup_threat_example_completes(tmp_path):
     """The shipped example: a zone pops up, a robot is held up, a zone vanishes; it completes."""
     res = runner.invoke(app, ["simulate", str(POPUP), "--events", str(POPUP_EVENTS), "-o", str(tmp_path / "p.mcap")])
@@ -315,6 +320,7 @@ def test_the_popup_threat_example_completes(tmp_path):
     assert "simulation completed" in res.stdout
 
 
+@pytest.mark.slow
 def test_a_mission_with_either_order_statements_simulates_to_the_end(tmp_path):
     """shared_tower (each tower visit before or after the others'): every re-solve keeps the order chosen at
     the start, and the last /plan meets one allowed relation of every statement, the same one throughout."""
@@ -350,6 +356,7 @@ def test_a_mission_with_either_order_statements_simulates_to_the_end(tmp_path):
 # --------------------------------------------------------------------------- failing re-solves and bad input
 
 
+@pytest.mark.slow
 def test_a_zone_on_the_only_way_fails_without_a_traceback(tmp_path):
     """A zone dropped over target c: no feasible re-solve; the robots keep the last plan as far as it is safe,
     never enter the zone, and the run fails (exit 1) saying so."""
@@ -370,6 +377,7 @@ def test_a_zone_on_the_only_way_fails_without_a_traceback(tmp_path):
         assert np.hypot(st["x"][sel] - 150.0, st["y"][sel] - 250.0).min() >= 30.0 - 1e-2
 
 
+@pytest.mark.slow
 def test_a_removed_robot_stops_being_planned(tmp_path):
     """remove_robot: the others complete; its relation is dropped with a warning in the log."""
     events = tmp_path / "lost.events.toml"
@@ -399,6 +407,7 @@ def test_bad_input_exits_2(args, words, tmp_path):
     assert words in res.output
 
 
+@pytest.mark.slow
 def test_noise_moves_the_robots_and_the_plans_follow(tmp_path):
     """With position noise the robots' states scatter; every re-solve still starts from them and converges."""
     res = runner.invoke(
@@ -409,6 +418,7 @@ def test_noise_moves_the_robots_and_the_plans_follow(tmp_path):
     assert all(d["status"] == "converged" for d in lines[:-1] if d["kind"] == "replan")
 
 
+@pytest.mark.slow
 def test_ctrl_c_ends_a_simulation_with_130_and_no_file(tmp_path):
     """Ctrl+C while the closed loop runs (no live view): exit 130, one 'interrupted' line and no traceback, and
     neither the log nor a temporary file is left (the log is written only once the run is complete)."""
@@ -421,7 +431,7 @@ def test_ctrl_c_ends_a_simulation_with_130_and_no_file(tmp_path):
             [
                 sys.executable,
                 "-m",
-                "cli.main",
+                "ntg_cli.main",
                 "simulate",
                 str(REPO / "missions" / "unicycle_patrol.toml"),
                 "--period",

@@ -6,6 +6,7 @@ import csv
 import json
 import math
 
+import pytest
 from synthetic_runs import synthetic
 
 import missions as small
@@ -25,6 +26,7 @@ def test_csv_and_json_have_one_record_per_run():
     assert Run.from_dict(data["runs"][0]).wall_time == runs[0].wall_time
 
 
+@pytest.mark.slow
 def test_failing_backend_is_a_row_while_the_others_succeed(tmp_path, monkeypatch):
     """A crashing backend and an unknown name appear as failed rows in results.csv and report.md."""
     real = ntgdsl.solve

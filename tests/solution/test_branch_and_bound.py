@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 import missions as small
 import ntgdsl
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.errors import NoChoiceSolved, TemporalInconsistency
 from ntgdsl.solution.branch_and_bound import branch_and_bound, convex_relaxation, is_convex
 from ntgdsl.solve import solve
@@ -63,6 +63,7 @@ def case(request: pytest.FixtureRequest):
     return request.param, mission, branch_and_bound(mission, solve_one=spy), spy, brute_force(mission)
 
 
+@pytest.mark.slow
 def test_returns_the_minimum_over_all_choices(case) -> None:
     """The branch and bound's plan costs the minimum of the orders solved one by one, with that order's choice."""
     _, mission, sol, _, brute = case

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 import missions as small
 import ntgdsl
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.sqp.result import Status
 from ntgdsl.verify import trajectories, verify
 
@@ -55,6 +55,7 @@ def assert_merit_monotone(sol: ntgdsl.Solution) -> None:
 # --------------------------------------------------------------------------- the paper's mission
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_paper_mission(backend):
     sol = solve_file(PAPER, backend)
@@ -108,6 +109,7 @@ def test_paper_separation_holds_between_samples(backend):
 # --------------------------------------------------------------------------- all mission files
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", MISSION_FILES, ids=[p.stem for p in MISSION_FILES])
 def test_mission_file_solves_and_verifies(path):
     sol = solve_file(path, "piqp")
@@ -227,6 +229,7 @@ def test_cli_json_lines(tmp_path, infeasible_file):
     assert any("separation" in v for v in objs[1]["violations"])
 
 
+@pytest.mark.slow
 def test_cli_json_lines_name_every_file_in_order(tmp_path, infeasible_file):
     """With --json every file gets one line, in input order: a bad file 'invalid' with its problems (key path
     and message), a timing contradiction 'invalid' with its statements; the exit code is the worst (2)."""

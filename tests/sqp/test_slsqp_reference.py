@@ -259,6 +259,7 @@ def solved():
     return get
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["one_robot_one_target", "one_robot_keep_out", "two_robots_range"])
 def test_reference_objective_is_the_cost(solved, name):
     """The hand-written objective equals the transcription's at the solution and at a random point."""
@@ -283,6 +284,7 @@ def test_reference_objective_is_the_cost(solved, name):
         np.testing.assert_allclose(df(w), fd, rtol=1e-5, atol=1e-5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(small.FEASIBLE))
 def test_slsqp_from_perturbed_solution_matches_sqp(solved, name):
     sol = solved(name)
@@ -303,6 +305,7 @@ def test_slsqp_from_perturbed_solution_matches_sqp(solved, name):
 @pytest.mark.parametrize(
     "name", ["one_robot_one_target", "one_robot_keep_out", "two_robots_before", "two_robots_range"]
 )
+@pytest.mark.slow
 def test_slsqp_from_initial_guess_matches_sqp(solved, name):
     """From ntgdsl's own starting point SLSQP lands on the SQP's cost (missions where both find one optimum)."""
     sol = solved(name)

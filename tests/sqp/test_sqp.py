@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 import ntgdsl
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.mission import scenarios
 from ntgdsl.sqp.backends import make_backend
 from ntgdsl.sqp.iterate import Iterate, Trial
@@ -155,6 +155,7 @@ def test_velocity_continuity_rows_are_in_metres() -> None:
             np.testing.assert_allclose(c[4 * k + 2 * axis + 1], -jump, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_unicycle_initial_guess_leaves_along_its_heading_at_speed() -> None:
     """A unicycle heading away from its first target (pi from the direction to it) starts the SQP moving
     along start_heading at least at min_speed: a straight line to the target, projected onto the
@@ -398,6 +399,7 @@ def _solve_from_guess(name: str, first_radius: float | None = None):
     return tr, res, seen
 
 
+@pytest.mark.slow
 def test_the_first_step_puts_a_start_off_its_linear_rows_on_them() -> None:
     """The unicycle mission's initial guess misses its linear rows (heading, speed) by 32 m: the SQP starts
     there, and the first accepted step lands on them (to the QP's accuracy), at a converged, verified plan."""
@@ -408,6 +410,7 @@ def test_the_first_step_puts_a_start_off_its_linear_rows_on_them() -> None:
     assert res.status.value == "converged" and res.violation <= 1e-6
 
 
+@pytest.mark.slow
 def test_a_start_whose_linear_rows_the_box_cannot_reach_is_projected_first() -> None:
     """With a first trust box of 1 mm the double integrator's guess (103 m off its linear rows) makes the first
     QP infeasible: the start is projected onto them and the SQP goes on to the same optimum."""
@@ -465,6 +468,7 @@ def test_a_negligible_qp_step_ends_the_sqp_at_its_iterate(paper_mission_path, mo
     assert verify(again).ok
 
 
+@pytest.mark.slow
 def test_the_timing_allowance_keeps_its_floor_after_a_model_rejection() -> None:
     """Once a step is rejected for a poor model (no unseen rows), the separation's timing allowance never falls
     back to 0 (the exact first-order model) before the end game, while before that first rejection it does."""

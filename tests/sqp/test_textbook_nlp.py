@@ -196,6 +196,7 @@ def test_reaches_the_textbook_optimum_with_its_multiplier(
     target=st.tuples(st.floats(-3, 3), st.floats(-3, 3)).filter(lambda t: np.hypot(*t) > 1.2),
     start=st.tuples(st.floats(-5, 5), st.floats(-5, 5)),
 )
+@pytest.mark.slow
 def test_projection_onto_the_disc_from_anywhere(target: tuple[float, float], start: tuple[float, float]) -> None:
     """From any start, the SQP ends at target / |target| (to 1e-3) with the KKT conditions holding (the cost to 1e-4:
     see :func:`test_the_final_polish_keeps_the_optimum`), from the origin's neighbourhood too, where the row's

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 from typer.testing import CliRunner
 
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.errors import TemporalInconsistency
 from ntgdsl.mission import load_mission, loads_mission
 from ntgdsl.temporal.network import Edge, check_temporal, negative_cycle, network_edges, relation_edges, relation_holds
@@ -402,6 +402,7 @@ def _lp_earliest(n: int, edges: list[Edge], node: int) -> float | None:
     return float(res.fun) if res.status == 0 else None
 
 
+@pytest.mark.slow
 @settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mission=random_mission(), data=st.data())
 def test_random_missions_minimal_network(to_toml, mission: dict, data) -> None:
@@ -455,6 +456,7 @@ def test_random_missions_minimal_network(to_toml, mission: dict, data) -> None:
     n=st.integers(2, 6),
     raw=st.lists(st.tuples(st.integers(0, 5), st.integers(0, 5), st.integers(-6, 6)), min_size=1, max_size=14),
 )
+@pytest.mark.slow
 def test_negative_cycle_certificate(n: int, raw) -> None:
     """negative_cycle returns None iff potentials satisfying every edge exist; a returned cycle is closed and
     negative."""

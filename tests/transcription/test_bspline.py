@@ -75,6 +75,7 @@ def test_value_matches_scipy(bc) -> None:
     np.testing.assert_allclose(b.evaluate(c, tau), ref, atol=1e-12 * scale(c, b, 0))
 
 
+@pytest.mark.slow
 @settings(deadline=None)
 @given(bc=basis_and_coefficients())
 def test_derivatives_match_scipy_derivative(bc) -> None:
@@ -89,6 +90,7 @@ def test_derivatives_match_scipy_derivative(bc) -> None:
         np.testing.assert_allclose(got, ref, atol=1e-10 * scale(c, b, d), err_msg=f"d={d}")
 
 
+@pytest.mark.slow
 @settings(deadline=None)
 @given(bc=basis_and_coefficients())
 def test_all_derivatives_match_piecewise_polynomials(bc) -> None:
@@ -103,6 +105,7 @@ def test_all_derivatives_match_piecewise_polynomials(bc) -> None:
     assert np.all(b.evaluate(c, tau, b.order) == 0.0)  # order k: the pieces are of degree k-1
 
 
+@pytest.mark.slow
 @settings(deadline=None)
 @given(bc=basis_and_coefficients())
 def test_derivatives_match_finite_differences(bc) -> None:
@@ -140,6 +143,7 @@ def test_derivative_convex_hull(bc) -> None:
     assert zp.max() <= dc.max() + tol
 
 
+@pytest.mark.slow
 @given(bc=basis_and_coefficients())
 def test_value_convex_hull(bc) -> None:
     """z(tau) lies within [min, max] of the coefficients."""
@@ -173,6 +177,7 @@ def test_derivative_greville_reproduce_lines(bs) -> None:
         np.testing.assert_allclose(BSpline(t, 2.0 - 3.0 * g, b.order - 1 - d)(tau), 2.0 - 3.0 * tau, atol=1e-10)
 
 
+@pytest.mark.slow
 @settings(deadline=None)
 @given(bc=basis_and_coefficients())
 def test_gram1_matches_quadrature(bc) -> None:
@@ -191,6 +196,7 @@ def test_gram1_matches_quadrature(bc) -> None:
     assert c @ G @ c >= -1e-9 * scale(c, b, 1) ** 2  # positive semidefinite along C
 
 
+@pytest.mark.slow
 @given(bs=basis_settings())
 def test_gram1_kills_constants_only(bs) -> None:
     """gram1 annihilates constant coefficients (z' = 0) and gives slope^2 for a line."""
@@ -220,6 +226,7 @@ def test_end_derivatives(bc) -> None:
     assert zp[1] == pytest.approx((b.order - 1) * (c[-1] - c[-2]) / step, abs=1e-9 * scale(c, b, 1))
 
 
+@pytest.mark.slow
 @given(bc=basis_and_coefficients())
 def test_continuity_at_breakpoints(bc) -> None:
     """Derivatives 0..m-1 are continuous at interior breakpoints (left and right polynomial pieces agree)."""
@@ -263,6 +270,7 @@ def test_higher_derivative_jumps_are_allowed() -> None:
 @given(bc=basis_and_coefficients(), tau=st.lists(st.floats(-0.2, 1.2, allow_nan=False), min_size=1, max_size=40))
 # found by hypothesis: 0.6 * 5 rounds to 3.0 but 0.6 < linspace(0, 1, 6)[3] = 0.6000000000000001, so
 # floor(tau * l) and de Boor picked different sides of a breakpoint where z' jumps
+@pytest.mark.slow
 @example(bc=(SplineBasis(2, 5, 1), np.zeros(6)), tau=[0.6, 0.6000000000000001, 0.6 - 1e-16])
 def test_dense_collocation_matches_de_boor(bc, tau) -> None:
     """collocation_dense() (polynomial pieces, the sampling fast path) equals collocation() (scipy's de Boor)
@@ -278,6 +286,7 @@ def test_dense_collocation_matches_de_boor(bc, tau) -> None:
         np.testing.assert_allclose(B @ c, ref @ c, atol=1e-9 * scale(c, b, d), err_msg=f"d={d}")
 
 
+@pytest.mark.slow
 @settings(deadline=None)
 @given(bc=basis_and_coefficients(), tau=st.lists(st.floats(0.0, 1.0, allow_nan=False), min_size=1, max_size=30))
 def test_curve_pieces_evaluate_like_scipy(bc, tau) -> None:

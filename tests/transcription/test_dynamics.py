@@ -112,6 +112,7 @@ def _unicycle_turn_rate(sol, taus_of) -> tuple[float, float]:
 UNICYCLES = ["unicycle_zone", "unicycle_heading"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", UNICYCLES)
 def test_unicycle_solves_and_verifies_except_turn_rate(solved, name):
     """Every check passes, the turn rate included (imposed on Bernstein coefficients per knot interval,

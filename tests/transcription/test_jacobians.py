@@ -122,6 +122,7 @@ def box(tr, coefficients: float, durations: float, timing: float, last_step=None
 """A trust box in which the separation model is the exact first-order one (no timing allowance)."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "kind", "seed"), TERM_CASES)
 def test_term_jacobian(name, kind, seed):
     """Each row's model at timing 0 is its exact first-order linearization: finite differences in every
@@ -546,6 +547,7 @@ def node_indicators(tr: Transcription) -> list[np.ndarray]:
         "formation_trio@10",
     ],
 )
+@pytest.mark.slow
 def test_linear_rows_match_what_they_represent(name):
     tr = tr_of(name)
     A = tr.A.toarray()

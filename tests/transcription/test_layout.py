@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 from unsolved import guessed
 
-from cli.main import app
+from ntg_cli.main import app
 from ntgdsl.io.mcap_ import foxglove_layout, log_layout, write_mcap
 from ntgdsl.mission import load_mission
 from ntgdsl.mission.scenarios import swap
@@ -30,6 +30,7 @@ def _speeds(layout: dict) -> list[str]:
     return [p["value"] for p in layout["configById"]["Plot!ntg-speed"]["paths"]]
 
 
+@pytest.mark.slow
 def test_layout_of_a_five_robot_log_names_all_five_speed_series(five: Path) -> None:
     """`ntg layout LOG` plots the speed of each of the log's five robots, labelled with its name."""
     r = runner.invoke(app, ["layout", str(five)])
@@ -70,6 +71,7 @@ def test_layout_of_a_mission_lists_its_robots() -> None:
         assert json.loads(r.stdout) == want
 
 
+@pytest.mark.slow
 def test_solve_writes_the_layout_next_to_the_log(tmp_path: Path) -> None:
     """`ntg solve --layout` writes <stem>.layout.json beside the log, the same as `ntg layout LOG`."""
     r = runner.invoke(app, ["solve", str(MIXED), "--out", str(tmp_path), "--layout", "--json"])

@@ -63,6 +63,7 @@ def scaled(m: Mission, s: float, sigma: float = 1.0) -> Mission:
     return Mission.model_validate(d)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["lian_murray_2003", "single_robot_threats", "unicycle_patrol"])
 @pytest.mark.parametrize(("s", "sigma"), [(1e-2, 1.0), (1e3, 1.0), (1e3, 10.0)])
 def test_a_scaled_copy_solves_alike(name, s, sigma) -> None:

@@ -685,6 +685,7 @@ def test_unicycle_turns_in_place_at_max_turn_rate(pause, ok):
         assert c.worst == pytest.approx(math.pi / 2 - 0.5 * pause, abs=0.05)  # plus the moments near the stops
 
 
+@pytest.mark.slow
 def test_start_heading_from_rest():
     """At rest at t = 0 the heading is the direction it sets off in (here east), not start_heading = 0 vacuously."""
     m = _mission("unicycle")
