@@ -16,7 +16,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from .console import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_OK, err, error
+from .console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_NO_SOLUTION, EXIT_OK, err, error
 from .layout import write_layout_next_to
 
 if TYPE_CHECKING:
@@ -143,9 +143,11 @@ class TaskBar:
 
 
 def exit_code(r: FileResult) -> int:
-    """0 planned, 1 no plan found (or the solve failed), 2 the file cannot be planned."""
+    """0 planned, 1 no plan found (or the solve failed), 2 the file cannot be planned, 130 interrupted."""
     from ntgdsl.io.solve_file import INVALID
 
+    if r.status == "interrupted":
+        return EXIT_INTERRUPTED
     return EXIT_OK if r.converged else EXIT_BAD_INPUT if r.status == INVALID else EXIT_NO_SOLUTION
 
 
@@ -179,7 +181,8 @@ def solve_files(
     A file that cannot be read, loaded or solved gives an ``invalid`` or ``error`` result and the others go on.
     """
     from ntgdsl.batch.tasks import Serial, Task, run_tasks
-    from ntgdsl.io.solve_file import logged_solve_time, read_text, solve_file
+    from ntgdsl.errors import Interrupted
+    from ntgdsl.io.solve_file import FileResult, logged_solve_time, read_text, solve_file
 
     bar = TaskBar("solve", len(files), enabled=err.is_terminal and not quiet, transient=True)
     serial = isinstance(executor, Serial)
@@ -200,13 +203,18 @@ def solve_files(
         )
     results = _Results(files, log_targets, with_layout, bar, show)
     with bar:
-        run_tasks(
-            tasks,
-            executor,
-            on_start=lambda i, k: bar.started(i, str(files[i]), k),
-            on_done=results.done,
-            in_order=results.in_order,
-        )
+        try:
+            run_tasks(
+                tasks,
+                executor,
+                on_start=lambda i, k: bar.started(i, str(files[i]), k),
+                on_done=results.done,
+                in_order=results.in_order,
+            )
+        except Interrupted as e:  # Ctrl-C in a solve here: log and show its last iterate; the rest is not run
+            if isinstance(e.partial, FileResult):
+                results.interrupted(e.partial)
+            raise
     return results.code
 
 
@@ -246,6 +254,14 @@ class _Results:
         r = o.value if o.ok else _failed(str(f), o)
         self.code = max(self.code, exit_code(r))
         if r.log is not None:
+            self._write_log(r, r.log, self.log_targets[f])
+            r.log = None
+        self.show(r)
+
+    def interrupted(self, r: FileResult) -> None:
+        """The result of a solve that Ctrl-C stopped (its last iterate): its log written, shown."""
+        f = next(f for f in self.files if str(f) == r.file)
+        if r.log is not None and f in self.log_targets:
             self._write_log(r, r.log, self.log_targets[f])
             r.log = None
         self.show(r)

@@ -7,8 +7,11 @@ Every command module prints through these, so an error looks the same whichever 
 from __future__ import annotations
 
 import json
+import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from types import FrameType
 from typing import Any
 
 from rich.console import Console
@@ -39,14 +42,27 @@ def print_json(d: dict[str, Any]) -> None:
     out.print(json.dumps(json_safe(d), allow_nan=False), soft_wrap=True, highlight=False, markup=False)
 
 
+def _terminate(signum: int, frame: FrameType | None) -> None:
+    """SIGTERM as Ctrl-C: the solve under way keeps what it did (its last iterate) and the command exits 130."""
+    raise KeyboardInterrupt
+
+
 @contextmanager
 def ctrl_c_exits(what: str) -> Iterator[None]:
-    """Ctrl+C in the block ends the command with ``interrupted: <what> stopped`` and exit code 130, no traceback
-    (files being written are finished or not written at all: every writer is atomic)."""
+    """Ctrl+C (or SIGTERM) in the block ends the command with ``interrupted: <what> stopped`` and exit code 130, no
+    traceback (files being written are finished or not written at all: every writer is atomic). A solve interrupted
+    in its SQP loop returns its last accepted iterate (status ``interrupted``), which is logged first."""
     import typer
 
+    previous = signal.getsignal(signal.SIGTERM)
+    in_main = threading.current_thread() is threading.main_thread()
+    if in_main:
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         yield
     except KeyboardInterrupt:
         err.print(f"interrupted: {what} stopped", highlight=False, markup=False)
         raise typer.Exit(EXIT_INTERRUPTED) from None
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)

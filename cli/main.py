@@ -34,6 +34,7 @@ from .plot import plot
 from .simulate import simulate
 from .solve import solve
 from .sweep import sweep
+from .verify_log import verify_log
 
 
 class _App(typer.Typer):
@@ -161,10 +162,16 @@ def check(
 
 @app.command()
 def schema() -> None:
-    """Print the JSON Schema of the mission format (for editor completion)."""
-    from ntgdsl.mission import Mission
+    """Print the JSON Schema of the mission format: every key with its type, unit, default and bounds; robots told
+    apart by dynamics.
 
-    out.print_json(json.dumps(Mission.model_json_schema(mode="validation")))
+    For an editor that validates TOML as you type (taplo, or VS Code's Even Better TOML): save it with
+    `ntg schema > mission.schema.json`, and start a mission file with the line `#:schema ./mission.schema.json`
+    (or map `missions/*.toml` to it in a `.taplo.toml`).
+    """
+    from ntgdsl.mission.json_schema import mission_json_schema
+
+    out.print_json(json.dumps(mission_json_schema()))
 
 
 @app.command("qp")
@@ -228,6 +235,7 @@ app.command("export")(export)
 app.command("simulate")(simulate)
 app.command("sweep")(sweep)
 app.command("examples")(examples_command)
+app.command("verify")(verify_log)
 
 
 if __name__ == "__main__":  # pragma: no cover

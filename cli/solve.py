@@ -18,7 +18,7 @@ import typer
 from ntgdsl.errors import MissionError
 
 from .batch import JobsOption, SchedulerOption, executor_for, solve_files
-from .console import EXIT_BAD_INPUT, ctrl_c_exits, err, error, out, print_json
+from .console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, ctrl_c_exits, err, error, out, print_json
 from .examples import mission_file
 from .live import (
     DEFAULT_HOST,
@@ -209,6 +209,10 @@ def _solve_and_show(run: _SolveRun, server: LiveServer | None, streamed: bool, s
     def show(r: FileResult) -> None:
         _print_result(r, run.as_json)
         logs.append(r.record.get("log"))
+        if r.status == "interrupted":  # Ctrl-C or SIGTERM in the SQP: its last iterate is logged; the rest is not run
+            where = f"; the last iterate is logged in {r.record['log']}" if r.record.get("log") else ""
+            err.print(f"interrupted: solve stopped{where}", highlight=False, markup=False)
+            raise typer.Exit(EXIT_INTERRUPTED)
 
     # distributed: the executor runs each round's modules, the files go one after another in this process
     modules = run.mode is Mode.distributed and (run.jobs is not None or run.scheduler is not None)

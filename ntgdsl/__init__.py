@@ -25,6 +25,7 @@ _EXPORTS: dict[str, str] = {
     "Event": "ntgdsl.mission.events",
     "EventsError": "ntgdsl.errors",
     "Formation": "ntgdsl.mission.schema",
+    "Interrupted": "ntgdsl.errors",
     "Mission": "ntgdsl.mission.schema",
     "MissionError": "ntgdsl.errors",
     "MissionHeader": "ntgdsl.mission.schema",
@@ -81,6 +82,7 @@ __all__ = [
     "Event",
     "EventsError",
     "Formation",
+    "Interrupted",
     "Mission",
     "MissionError",
     "MissionHeader",
@@ -158,6 +160,7 @@ if TYPE_CHECKING:
     from ntgdsl.errors import (
         BackendError,
         EventsError,
+        Interrupted,
         MissionError,
         ModelError,
         NtgError,

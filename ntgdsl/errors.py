@@ -131,3 +131,14 @@ class PortInUse(LiveViewError):
             f"port {port} on {host} is in use by another program (an `ntg --live` still running?); "
             f"choose another, e.g. --live {port + 1 if port < 65535 else 8766}"
         )
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM, which the CLI raises as Ctrl-C) stopped a solve; :attr:`partial` is what it had done, for
+    each caller on the way up to keep before it stops in turn: the SQP's result at its last accepted iterate (status
+    ``interrupted``), then the plan of it, then a file's result with its log. A caller that does not look for it sees
+    an ordinary Ctrl-C."""
+
+    def __init__(self, partial: object) -> None:
+        super().__init__("interrupted")
+        self.partial = partial

@@ -11,6 +11,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ntgdsl.distributed.planner import solve_distributed
+from ntgdsl.errors import Interrupted, ModelError
 from ntgdsl.mission import Mission
 from ntgdsl.mission.loading import as_mission
 from ntgdsl.solution.branch_and_bound import branch_and_bound
@@ -90,6 +91,7 @@ def solve(
     """
     mission = as_mission(mission, "ntgdsl.solve", validate)
     if mission.solver.mode == "distributed":
+        _refuse_user_terms_distributed(user)
         return solve_distributed(mission, backend)
     if any(rel.disjunctive for rel in mission.relations):
         solve_one = functools.partial(solve, user=user, on_iterate=on_iterate, validate=False)
@@ -102,10 +104,39 @@ def solve(
     sqp.first_radius, sqp.first_radius_feasible = first_radius, first_radius_feasible
     start = initial_guess(tr) if v0 is None else np.asarray(v0, dtype=float)
     tell = on_iteration if on_iterate is None else _with_iterates(sqp, tr, name, on_iteration, on_iterate)
-    result = sqp.solve(start, tell)
-    solution = Solution(mission, tr, result, time.perf_counter() - t0)
+    solution = _planned(mission, tr, sqp, start, tell, t0)
     _log_solved(solution, name)
     return solution
+
+
+def _planned(
+    mission: Mission,
+    tr: Transcription,
+    sqp: Sqp,
+    start: np.ndarray,
+    tell: Callable[[Iteration], None] | None,
+    t0: float,
+) -> Solution:
+    """The SQP's plan; an interrupt (:class:`~ntgdsl.errors.Interrupted`) carries the plan of its last accepted
+    iterate up instead."""
+    try:
+        return Solution(mission, tr, sqp.solve(start, tell), time.perf_counter() - t0)
+    except Interrupted as e:
+        assert isinstance(e.partial, SqpResult)
+        raise Interrupted(Solution(mission, tr, e.partial, time.perf_counter() - t0)) from None
+
+
+def _refuse_user_terms_distributed(user: UserTerms | None) -> None:
+    """Distributed planning gives each robot a module of its own, which cannot hold terms added in Python (they may
+    tie any robots' variables together): say so, naming them, rather than plan without them."""
+    if user is None or (not user.constraints and user.cost is None):
+        return
+    names = [f"constraint '{c.name}' ({', '.join(c.robots)})" for c in user.constraints]
+    names += ["a cost"] if user.cost is not None else []
+    raise ModelError(
+        f"solver.mode = 'distributed' plans each robot in a module of its own and cannot hold the terms added in "
+        f"Python ({'; '.join(names)}): solve with solver.mode = 'centralized', or drop them"
+    )
 
 
 def _log_solved(solution: Solution, backend: str) -> None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ntgdsl.errors import MissionError, NtgError, TemporalInconsistency
+from ntgdsl.errors import Interrupted, MissionError, NtgError, TemporalInconsistency
 
 if TYPE_CHECKING:
     from ntgdsl.solution.solution import Solution
@@ -148,6 +148,7 @@ def solve_file(
         batch reports them as the task's failure.
     """
     from ntgdsl.mission import load_mission, loads_mission
+    from ntgdsl.solution.solution import Solution
     from ntgdsl.solve import solve
 
     sol: Solution  # distributed: a DistributedSolution
@@ -165,6 +166,15 @@ def solve_file(
         return FileResult(str(path), invalid_record(path, e), error=str(e))
     except NtgError as e:
         return FileResult(str(path), error_record(path, str(e)), error=str(e))
+    except Interrupted as e:  # Ctrl-C in the SQP: the plan of its last iterate, logged, goes up with the interrupt
+        if not isinstance(e.partial, Solution):
+            raise
+        raise Interrupted(_planned(path, e.partial, log_rate)) from None
+    return _planned(path, sol, log_rate)
+
+
+def _planned(path: str, sol: Solution, log_rate: float | None) -> FileResult:
+    """A plan's result: its record, and its MCAP log as bytes when ``log_rate`` [Hz] is given."""
     d = sol.to_dict()
     d["file"] = str(path)
     log = None

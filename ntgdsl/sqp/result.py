@@ -17,6 +17,7 @@ class Status(Enum):
     ITERATION_LIMIT = "iteration_limit"
     TIME_LIMIT = "time_limit"
     BACKEND_ERROR = "backend_error"
+    INTERRUPTED = "interrupted"
 
     @property
     def message(self) -> str:
@@ -27,6 +28,7 @@ class Status(Enum):
             "iteration_limit": "stopped at the iteration limit",
             "time_limit": "stopped at the time limit",
             "backend_error": "the QP backend failed",
+            "interrupted": "interrupted: the plan is the last accepted iterate",
         }[self.value]
 
 

@@ -12,15 +12,13 @@ exact first-order model). It starts at 1, falls by 4x after every good step (to 
 than 1/64 once a step was rejected for a poor model) and rises to at least 1/16 after such a step, so large
 early steps cannot collide robots whose crossing times they moved, and the end game converges like SQP.
 
-When a step would be rejected, a second-order correction re-solves the same QP with the
-constraint values taken at the trial point (Nocedal & Wright, sec. 18.3), which keeps
-steps on curved constraints (velocity continuity, turn rate) instead of shrinking the
-trust region.
+When a step would be rejected, a second-order correction re-solves the same QP with the constraint values taken
+at the trial point (Nocedal & Wright, sec. 18.3), which keeps steps on curved constraints (velocity continuity,
+turn rate) instead of shrinking the trust region. Ctrl-C raises :class:`~ntgdsl.errors.Interrupted` (last iterate).
 
-Step acceptance by the ratio of actual to predicted decrease of the merit
-``phi(v) = J(v) + mu * sum max(0, c_i(v))`` (all rows, not only screened ones);
-trust radius and penalty updates follow TrajOpt (Schulman et al. 2014) and
-SCvx (Mao et al. 2018). The loop's state is an :class:`~ntgdsl.sqp.iterate.Iterate`; the merit is
+Step acceptance by the ratio of actual to predicted decrease of the merit ``phi(v) = J(v) + mu * sum max(0,
+c_i(v))`` (all rows, not only screened ones); trust radius and penalty updates follow TrajOpt (Schulman et al.
+2014) and SCvx (Mao et al. 2018). The loop's state is an :class:`~ntgdsl.sqp.iterate.Iterate`; the merit is
 :mod:`ntgdsl.sqp.merit`; the projections, the final polish and the second-order correction are
 :mod:`ntgdsl.sqp.projection`. Every QP, those included, is solved by the backend the SQP was given (or a fresh
 one of its kind at a tighter tolerance).
@@ -34,7 +32,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ntgdsl.errors import BackendError
+from ntgdsl.errors import BackendError, Interrupted
 from ntgdsl.sqp.backends.base import QPBackend
 from ntgdsl.sqp.iterate import Iterate, Trial
 from ntgdsl.sqp.merit import Merit, Values
@@ -68,10 +66,10 @@ class Sqp:
     """A converged plan whose largest violation exceeds this fraction of the feasibility tolerance (1e-7 m
     at the default) gets one exact polish step (:meth:`ntgdsl.sqp.projection.Projection.polish`)."""
     stall_steps = 3
+    """Accepted steps over which the stall test measures progress."""
     timing_floor = 1.0 / 64.0
     """The least timing allowance once a step was rejected for a poor model: at 0 the radius doubled into the
     same rejection every third step (32 crossing robots: worst 80 -> 56 iterations)."""
-    """Accepted steps over which the stall test measures progress."""
     negligible = 1e-3
     """A QP at a feasible iterate whose step would decrease the merit by less than this fraction of the stopping
     test's (``tolerance``, relative) ends the SQP there, the step not taken and its merit not evaluated.
@@ -94,9 +92,8 @@ class Sqp:
         """Trust radius of the first QP when it should differ from :attr:`trust_radius` (a warm start known
         to be close to the solution: :func:`ntgdsl.replanning.replan.replan` with nothing changed); None: the same."""
         self.first_radius_feasible: float | None = None
-        """Trust radius of the first QP when the start holds every row to :attr:`feasibility_tolerance` (a
-        warm start that is the old optimum re-parameterized exactly: the step left is rounding); None:
-        :attr:`first_radius`."""
+        """Trust radius of the first QP when the start holds every row to :attr:`feasibility_tolerance` (a warm start
+        that is the old optimum re-parameterized exactly: the step left is rounding); None: :attr:`first_radius`."""
         self.stall_tolerance = s.stall_tolerance
         """The stall test: a feasible plan whose merit fell by less than this (relative) over the last
         :attr:`stall_steps` accepted steps, all feasible, has converged. Separation contacts make the end game
@@ -181,16 +178,19 @@ class Sqp:
         ):
             it.radius = self.first_radius_feasible
         it.progress = [(it.phi, it.feasible)]
-        for k in range(self.settings.max_iterations):
-            limit = self.settings.time_limit
-            if limit is not None and time.perf_counter() - it.t_start > limit:
-                it.status, it.message = Status.TIME_LIMIT, f"time limit {limit:g} s reached"
-                break
-            ended = self._iteration(it, k)
-            if ended is not None:
-                return ended
-            if it.done:
-                break
+        try:
+            for k in range(self.settings.max_iterations):
+                limit = self.settings.time_limit
+                if limit is not None and time.perf_counter() - it.t_start > limit:
+                    it.status, it.message = Status.TIME_LIMIT, f"time limit {limit:g} s reached"
+                    break
+                ended = self._iteration(it, k)
+                if ended is not None:
+                    return ended
+                if it.done:
+                    break
+        except KeyboardInterrupt:  # Ctrl-C (or SIGTERM, which the CLI raises as one): hand up what was done
+            raise Interrupted(self._finish(it, Status.INTERRUPTED, f"interrupted after {k} SQP iterations")) from None
         return self._finish(it, it.status, it.message)
 
     def _record(

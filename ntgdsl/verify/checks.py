@@ -11,23 +11,23 @@ from itertools import combinations
 import numpy as np
 
 from ntgdsl.mission import Mission
-from ntgdsl.solution.solution import Solution
 from ntgdsl.verify.allen import allen_excess
 from ntgdsl.verify.dynamics import INPUT_CHECKERS, Excess, input_tolerance
 from ntgdsl.verify.formations import formation_checks
+from ntgdsl.verify.plan import VerifiablePlan
 from ntgdsl.verify.report import Check, Report, Worst, xy
 from ntgdsl.verify.tolerances import POSITION_TOL, TIME_TOL
 from ntgdsl.verify.trajectory import Piece, Trajectory, time_grid, trajectories
 from ntgdsl.verify.user import user_checks
 
 
-def verify(solution: Solution, rate: float = 50.0) -> Report:
+def verify(solution: VerifiablePlan, rate: float = 50.0) -> Report:
     """Check a solution against its mission, independently of the transcription.
 
     Parameters
     ----------
     solution
-        A solved mission (any status).
+        A solved mission (any status), or a plan read back from its log (:func:`ntgdsl.io.logged_plan.plan_from_log`).
     rate
         Sample rate of the absolute-time grid [Hz]; every segment boundary is
         added to the grid as well.
@@ -254,7 +254,7 @@ def _timing(mission: Mission, sched: dict[str, tuple[float, float]]) -> list[Che
     return [w_min.check()] + [w.check() for w in (w_max, w_es, w_le) if math.isfinite(w.worst)]
 
 
-def _relations(solution: Solution, sched: dict[str, tuple[float, float]]) -> list[Check]:
+def _relations(solution: VerifiablePlan, sched: dict[str, tuple[float, float]]) -> list[Check]:
     """Allen relations and gaps (a disjunctive statement: the relation chosen for it, else its best member)."""
     w = Worst("relations", "s", TIME_TOL)
     wg = Worst("relation_gaps", "s", TIME_TOL)
@@ -274,7 +274,7 @@ def _relations(solution: Solution, sched: dict[str, tuple[float, float]]) -> lis
     return [w.check()] + ([wg.check()] if math.isfinite(wg.worst) else [])
 
 
-def _schedule(solution: Solution) -> dict[str, tuple[float, float]]:
+def _schedule(solution: VerifiablePlan) -> dict[str, tuple[float, float]]:
     """'robot.activity' -> (start, end) [s] of its action segment."""
     out = {}
     for rp in solution.robots():

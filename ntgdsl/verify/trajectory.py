@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import BSpline
 
-from ntgdsl.solution.solution import Solution
+from ntgdsl.verify.plan import VerifiablePlan
 
 
 def clamped_knots(order: int, intervals: int, smoothness: int) -> np.ndarray:
@@ -190,7 +190,7 @@ class Trajectory:
         return f"parked after {name}" if parked[0] else name
 
 
-def trajectories(solution: Solution) -> list[Trajectory]:
+def trajectories(solution: VerifiablePlan) -> list[Trajectory]:
     """Every robot's trajectory rebuilt from :meth:`~ntgdsl.solution.solution.Solution.spline_pieces` with scipy."""
     sp = solution.mission.spline
     knots = clamped_knots(sp.order, sp.intervals, sp.smoothness)

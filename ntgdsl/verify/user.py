@@ -16,13 +16,17 @@ from typing import Any
 import numpy as np
 
 from ntgdsl.solution.solution import Solution
+from ntgdsl.verify.plan import VerifiablePlan
 from ntgdsl.verify.report import Check, Worst
 from ntgdsl.verify.tolerances import USER_TOL
 
 
-def user_checks(solution: Solution) -> list[Check]:
-    """One check per user constraint of the solution's model (none for a mission solved without one)."""
-    user = getattr(getattr(solution, "transcription", None), "user", None)  # any object with a plan's pieces
+def user_checks(solution: VerifiablePlan) -> list[Check]:
+    """One check per user constraint of the solution's model (none for a mission solved without one, nor for a plan
+    read back from a log: its log names the terms, which a re-check would have to compile again)."""
+    if not isinstance(solution, Solution):
+        return []
+    user = solution.transcription.user
     if user is None or not user.constraints:
         return []
     v = plan_variables(solution)

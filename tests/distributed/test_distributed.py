@@ -436,3 +436,41 @@ def test_a_module_that_raises_ends_the_solve_naming_it():
     m = small.load("two_robots_before")
     with pytest.raises(BatchError, match=r"module r1: raised: .*no plan for r1"):
         solve_distributed(m, runner=lambda fn, tasks: ExecutorRunner(Serial())(_broken_module, tasks))
+
+
+# ------------------------------------------------------------------ every term, every mode: honoured or refused
+MODE_MISSIONS = sorted((Path(__file__).resolve().parents[2] / "missions").glob("*.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["centralized", "distributed"])
+@pytest.mark.parametrize("path", MODE_MISSIONS, ids=lambda p: p.stem)
+def test_every_mission_term_is_honoured_in_every_mode(path: Path, mode: str) -> None:
+    """The shipped missions hold every kind of term between them (separation, communication range, zones,
+    formations, windows, Allen relations, disjunctions, three robot models): each mode's plan verifies."""
+    m = ntgdsl.load_mission(path)
+    m = m.model_copy(update={"solver": m.solver.model_copy(update={"mode": mode})})
+    sol = ntgdsl.solve(m)
+    assert sol.converged and ntgdsl.verify(sol).ok
+
+
+@pytest.mark.parametrize("kind", ["constraint", "cost"])
+def test_terms_added_in_python_are_refused_by_distributed_mode_naming_them(kind: str) -> None:
+    """The issue's case: uav3's x <= 190 m at its activity's midpoint in distributed mode was dropped without a word
+    (the plan had x = 200 m, status converged); now the solve refuses and names the mode and the term."""
+    m = ntgdsl.load_mission(Path(__file__).resolve().parents[2] / "missions" / "lian_murray_2003.toml")
+    m = m.model_copy(update={"solver": m.solver.model_copy(update={"mode": "distributed"})})
+    model = ntgdsl.Model(m)
+    segment = model.segments("uav3")[1]
+    if kind == "constraint":
+        model.add_constraint(model.position("uav3", segment, 0.5)[0, 0] <= 190.0, name="x_cap")
+        match = r"solver\.mode = 'distributed' .*Python \(constraint 'x_cap' \(uav3\)\)"
+    else:
+        model.add_cost(model.duration("uav3", segment), name="quick")
+        match = r"solver\.mode = 'distributed' .*Python \(a cost\): solve with solver\.mode = 'centralized'"
+    with pytest.raises(ntgdsl.ModelError, match=match):
+        model.solve()
+    centralized = ntgdsl.Model(m.model_copy(update={"solver": m.solver.model_copy(update={"mode": "centralized"})}))
+    centralized.add_constraint(centralized.position("uav3", segment, 0.5)[0, 0] <= 190.0, name="x_cap")
+    sol = centralized.solve()
+    assert sol.converged and ntgdsl.verify(sol).ok and ntgdsl.verify(sol)["user:x_cap"].ok

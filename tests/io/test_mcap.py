@@ -287,7 +287,8 @@ def test_activity_log_lines(logged) -> None:
 
 
 def test_metadata_and_attachment(logged) -> None:
-    """Metadata records mission, solver, result hold strings; the mission file is attached as TOML."""
+    """Metadata records mission, solver, result hold strings; the mission file is attached as TOML, the plan's
+    B-spline pieces as JSON."""
     sol, path, log = logged
     md = log.metadata
     assert set(md) == {"mission", "solver", "result"}
@@ -299,7 +300,15 @@ def test_metadata_and_attachment(logged) -> None:
     assert json.loads(md["solver"]["settings"])["max_iterations"] == sol.mission.solver.max_iterations
     assert md["result"]["status"] == sol.status.value
     assert float(md["result"]["cost"]) == sol.cost and int(md["result"]["iterations"]) == sol.iterations
-    assert log.attachments == [(Path(sol.mission.source).name, "application/toml", len(sol.mission.text.encode()))]
+    toml, pieces = log.attachments
+    assert toml == (Path(sol.mission.source).name, "application/toml", len(sol.mission.text.encode()))
+    assert pieces[:2] == ("plan_pieces.json", "application/json")
+    # the plan itself: every robot's segments with their coefficients, exactly the solution's
+    stored = json.loads(log.json_attachments["plan_pieces.json"])
+    for ri, robot in enumerate(sol.mission.robots):
+        for p, (name, start, duration, cx, cy) in zip(stored["robots"][robot.name], sol.spline_pieces(ri), strict=True):
+            assert (p["segment"], p["start"], p["duration"]) == (name, start, duration)
+            assert p["cx"] == cx.tolist() and p["cy"] == cy.tolist()
     assert log.mission().model_dump() == sol.mission.model_dump()
 
 

@@ -55,6 +55,8 @@ class McapSummary:
     plan: dict[str, Any]
     chunks: int = 0
     compression: str = ""
+    json_attachments: dict[str, bytes] = field(default_factory=dict)
+    """The bytes of every JSON attachment, by name (the plan's pieces)."""
 
     @property
     def messages(self) -> int:
@@ -180,7 +182,9 @@ def _summary(path: Path, f: Any) -> McapSummary:
         if summary is None or summary.statistics is None:
             raise LogFileError(f"{path}: MCAP file without summary or statistics (unfinished write?)")
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        attachments = [(a.name, a.media_type, len(a.data)) for a in reader.iter_attachments()]
+        found = list(reader.iter_attachments())
+        attachments = [(a.name, a.media_type, len(a.data)) for a in found]
+        data = {a.name: bytes(a.data) for a in found if a.media_type == "application/json"}
         plan = None
         for _, _, msg in reader.iter_messages(topics=["/plan"]):
             plan = json.loads(msg.data)
@@ -212,6 +216,7 @@ def _summary(path: Path, f: Any) -> McapSummary:
         attachments,
         plan,
         chunks=len(summary.chunk_indexes),
+        json_attachments=data,
         compression=",".join(sorted({ci.compression or "none" for ci in summary.chunk_indexes})),
     )
 

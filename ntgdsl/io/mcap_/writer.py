@@ -116,6 +116,24 @@ def _user_terms(solution: AnySolution) -> dict[str, str]:
     return out
 
 
+PIECES = "plan_pieces.json"
+"""The attachment with the plan's B-spline pieces, from which ``ntg verify`` rebuilds the plan exactly."""
+
+
+def pieces_attachment(solution: Solution) -> tuple[str, str, bytes]:
+    """The plan itself as an attachment: per robot, every segment's name, start [s], duration [s] and its B-spline
+    coefficients [m] (the mission's ``[spline]`` basis); JSON numbers keep every bit of a float."""
+    robots = {
+        robot.name: [
+            {"segment": name, "start": start, "duration": duration, "cx": cx.tolist(), "cy": cy.tolist()}
+            for name, start, duration, cx, cy in solution.spline_pieces(ri)
+        ]
+        for ri, robot in enumerate(solution.mission.robots)
+    }
+    body = {"spline": solution.mission.spline.model_dump(), "robots": robots}
+    return PIECES, "application/json", json.dumps(body).encode()
+
+
 def _attachment(m: Mission) -> tuple[str, str, bytes]:
     """The mission file: its TOML source, or (a mission built in Python) the TOML it writes, which loads back equal."""
     if m.text:
@@ -155,7 +173,10 @@ def write_mcap(solution: Solution, path: str | os.PathLike[str], rate: float = 1
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise ValueError(f"rate must be a positive number [Hz], got {rate!r}")
     channels, msgs = log_messages(solution, float(rate))
-    return write_channels(path, channels, msgs, _metadata(solution), [_attachment(solution.mission)])
+    attachments = [_attachment(solution.mission)]
+    if isinstance(solution, Solution):
+        attachments.append(pieces_attachment(solution))
+    return write_channels(path, channels, msgs, _metadata(solution), attachments)
 
 
 def write_channels(
