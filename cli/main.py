@@ -53,6 +53,7 @@ app = _App(
     no_args_is_help=True,
     add_completion=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts as written: their units in brackets ([s], [m]) are not markup
 )
 
 

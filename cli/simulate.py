@@ -51,12 +51,11 @@ def simulate(
         typer.Option(
             "--events",
             "-e",
-            help="Events TOML file: \\[\\[events]] at = …, with "
-            "add_zone, remove_zone, move_target, delay or remove_robot.",
+            help="Events TOML file: [[events]] at = …, with add_zone, remove_zone, move_target, delay or remove_robot.",
         ),
     ] = None,
-    period: Annotated[float, typer.Option("--period", help="Re-solve period \\[s]; also at every event.")] = 1.0,
-    noise: Annotated[float, typer.Option("--noise", help="Position noise per tick, standard deviation \\[m].")] = 0.0,
+    period: Annotated[float, typer.Option("--period", help="Re-solve period [s]; also at every event.")] = 1.0,
+    noise: Annotated[float, typer.Option("--noise", help="Position noise per tick, standard deviation [m].")] = 0.0,
     seed: Annotated[int | None, typer.Option("--seed", help="Seed of the noise.")] = None,
     output: Annotated[
         Path | None,

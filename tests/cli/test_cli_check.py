@@ -262,3 +262,17 @@ second = "a.x"
         f"error: {f}: inconsistent timing, these statements cannot all hold: "
         "a.x {before, meets} b.x; b.x before c.x; c.x {before, meets} a.x"
     )
+
+
+def test_help_texts_keep_their_units_and_read_as_sentences() -> None:
+    """Units in brackets are text, not markup (rich took ``[s]`` for strike-through and dropped it); paragraphs are
+    reflowed to the terminal, so no line ends mid-sentence where the docstring did."""
+    commands = [c.name or c.callback.__name__ for c in app.registered_commands if c.callback is not None]
+    assert {"solve", "simulate", "plot", "verify", "examples"} <= set(commands)
+    texts = {c: runner.invoke(app, [c, "--help"], env={"COLUMNS": "100"}).output for c in commands}
+    assert "mission times [s] at which" in " ".join(texts["plot"].split())
+    assert "Re-solve period [s]" in texts["simulate"] and "standard deviation [m]" in texts["simulate"]
+    assert all("\\[" not in t for t in texts.values())
+    solve_help = " ".join(texts["solve"].split())
+    assert "Open them in Foxglove or Lichtblick with the layout of `ntg layout`." in solve_help
+    assert "logs/<mission file stem>.mcap" in solve_help
