@@ -15,6 +15,7 @@ import json
 import os
 import re
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Any, get_args
 
@@ -70,13 +71,29 @@ def as_mission(mission: object, entry: str, validate: bool = True) -> Mission:
         ``mission`` is neither a Mission nor a path (``entry`` names the function that was called).
     """
     if isinstance(mission, Mission):
-        return validate_mission(mission) if validate else mission
+        if not validate:
+            return mission
+        try:
+            return validate_mission(mission)
+        except MissionError:
+            raise
+        except (AttributeError, TypeError):  # a table set to a dict by model_copy(update=...), which pydantic lets in
+            return _revalidated(mission)
     if isinstance(mission, str | os.PathLike):
         return load_mission(os.fspath(mission))
     raise TypeError(
         f"{entry} takes a Mission (ntgdsl.load_mission, or built with ntgdsl.mission's classes) or the path of a "
         f"mission .toml file, not {type(mission).__name__}"
     )
+
+
+def _revalidated(mission: Mission) -> Mission:
+    """A mission whose values pydantic never checked (``model_copy(update=...)`` takes them as given), validated from
+    its tables: the same mission as a proper model, or a :class:`MissionError` with every problem's key path."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the serializer's notes on the very values being checked
+        data = mission.model_dump(exclude={"source", "text"})
+    return mission_from_dict(data, source=mission.source)
 
 
 def _example_hint(path: Path) -> str:

@@ -265,3 +265,16 @@ def test_every_entry_point_takes_a_path_and_says_what_else_it_takes(paper: ntgds
     ):
         with pytest.raises(TypeError, match=rf"{entry} takes a Mission .* not (float|list|dict)"):
             call()
+
+
+def test_a_table_set_by_model_copy_is_validated_too(paper: ntgdsl.Solution) -> None:
+    """pydantic's model_copy(update=...) takes values as given (a dict for a table): the entry points check them
+    as a file's, and plan a well-formed one."""
+    m = paper.mission
+    ok = m.model_copy(update={"solver": {"max_iterations": 3}})
+    assert ntgdsl.solve(ok).result.iterations <= 3
+    bad = m.model_copy(update={"solver": {"max_iterations": -3}})
+    with pytest.raises(ntgdsl.MissionError, match=r"solver\.max_iterations: must be >= 1, got -3"):
+        ntgdsl.solve(bad)
+    with pytest.raises(ntgdsl.MissionError, match=r"targets\[0\]\.radius: must be > 0 \[m\], got -1"):
+        ntgdsl.Model(m.model_copy(update={"targets": [{"name": "a", "position": (1.0, 2.0), "radius": -1.0}]}))
