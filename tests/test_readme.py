@@ -52,16 +52,21 @@ def test_every_readme_example_runs(blocks: list[Path], monkeypatch: pytest.Monke
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("mypy") is None and not os.environ.get("CI"), reason="mypy (the test extra)")
-def test_every_readme_example_passes_mypy_strict(blocks: list[Path]) -> None:
-    run = subprocess.run(
-        [sys.executable, "-m", "mypy", "--strict", "--follow-imports=silent", "--no-incremental", *map(str, blocks)],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert run.returncode == 0, run.stdout + run.stderr
-    assert "Success: no issues found in" in run.stdout
+def test_every_readme_example_passes_mypy_strict(blocks: list[Path], tmp_path: Path) -> None:
+    """With the project's settings (the pydantic plugin) and with none at all (a user's bare ``mypy --strict``)."""
+    plain = tmp_path / "plain.ini"
+    plain.write_text("[mypy]\n", encoding="utf-8")
+    for config in ([], ["--config-file", str(plain)]):
+        run = subprocess.run(
+            [sys.executable, "-m", "mypy", "--strict", "--follow-imports=silent", "--no-incremental", *config]
+            + [str(b) for b in blocks],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert run.returncode == 0, (config, run.stdout + run.stderr)
+        assert "Success: no issues found in" in run.stdout
 
 
 def test_every_readme_mission_solves_and_verifies() -> None:

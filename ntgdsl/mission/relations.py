@@ -93,8 +93,12 @@ class Relation(_Model):
     first: str = Field(description="'robot.activity'.")
     relation: RelationSet
     second: str = Field(description="'robot.activity'.")
-    min_gap: float | None = Field(None, description="before/after (members) only: least gap between the two [s].")
-    max_gap: float | None = Field(None, description="before/after (members) only: largest gap between the two [s].")
+    min_gap: float | None = Field(
+        default=None, description="before/after (members) only: least gap between the two [s]."
+    )
+    max_gap: float | None = Field(
+        default=None, description="before/after (members) only: largest gap between the two [s]."
+    )
 
     @property
     def alternatives(self) -> tuple[str, ...]:

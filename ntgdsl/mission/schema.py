@@ -33,13 +33,15 @@ class MissionHeader(_Model):
     """The ``[mission]`` table."""
 
     name: str = Field(description="Mission name.")
-    description: str = Field("", description="Free text.")
-    separation: float = Field(0.0, description="Minimum distance between any two robots at all times [m]; 0 = none.")
+    description: str = Field(default="", description="Free text.")
+    separation: float = Field(
+        default=0.0, description="Minimum distance between any two robots at all times [m]; 0 = none."
+    )
     communication_range: float | None = Field(
-        None, description="Maximum distance between any two robots at all times [m]; unset = none."
+        default=None, description="Maximum distance between any two robots at all times [m]; unset = none."
     )
     temporal_margin: float = Field(
-        0.1,
+        default=0.1,
         description="Margin [s] that makes Allen's strict inequalities strict (a before b: a ends at least this "
         "long before b starts); also the shortest allowed segment.",
     )
@@ -66,10 +68,10 @@ class Activity(_Model):
 
     name: str
     target: str
-    min_duration: float = Field(0.0, description="Shortest duration of the action [s].")
-    max_duration: float | None = Field(None, description="Longest duration of the action [s].")
-    earliest_start: float | None = Field(None, description="Earliest start of the action [s].")
-    latest_end: float | None = Field(None, description="Latest end of the action [s].")
+    min_duration: float = Field(default=0.0, description="Shortest duration of the action [s].")
+    max_duration: float | None = Field(default=None, description="Longest duration of the action [s].")
+    earliest_start: float | None = Field(default=None, description="Earliest start of the action [s].")
+    latest_end: float | None = Field(default=None, description="Latest end of the action [s].")
 
 
 # --------------------------------------------------------------------------- robots, one class per model
@@ -106,7 +108,7 @@ class Robot(_Model):
     dynamics: str = Field(description="Flat model of the robot (see README).")
     start: Vec2 = Field(description="Start position [x, y] [m] at t = 0.")
     safety_radius: float = Field(
-        0.0, description="The robot's own safety radius r_S [m]: keep-out zones are inflated by it."
+        default=0.0, description="The robot's own safety radius r_S [m]: keep-out zones are inflated by it."
     )
     activities: list[Activity] = Field(default_factory=list, description="Ordered activities.")
 
@@ -178,11 +180,11 @@ class SingleIntegratorRobot(Robot):
     |u_x| <= ux, |u_y| <= uy (the paper's eq. 15)."""
 
     dynamics: Literal["single_integrator"] = Field(
-        "single_integrator",
+        default="single_integrator",
         description="Flat model of the robot: single_integrator (the default), double_integrator "
         "or unicycle (see README).",
     )
-    max_input: Vec2 | None = Field(None, description="Input bound [ux, uy]: |u_x| <= ux, |u_y| <= uy [m/s].")
+    max_input: Vec2 | None = Field(default=None, description="Input bound [ux, uy]: |u_x| <= ux, |u_y| <= uy [m/s].")
 
     required_keys: ClassVar[tuple[str, ...]] = ("max_input",)
 
@@ -207,7 +209,7 @@ class SpeedBoundedRobot(Robot):
     """A robot whose model bounds the speed |v| and keeps the velocity continuous (z'' must exist,
     z' be continuous inside a segment)."""
 
-    max_speed: float | None = Field(None, description="Bound on the speed |v| [m/s].")
+    max_speed: float | None = Field(default=None, description="Bound on the speed |v| [m/s].")
 
     spline_requirements: ClassVar[tuple[int, int]] = (3, 2)
 
@@ -222,9 +224,9 @@ class DoubleIntegratorRobot(SpeedBoundedRobot):
     acceleration; |v| <= max_speed, |a| <= max_accel, velocity continuous across segments."""
 
     dynamics: Literal["double_integrator"] = Field(description="Flat model of the robot (see README).")
-    max_accel: float | None = Field(None, description="Bound on the acceleration |a| [m/s^2].")
-    start_velocity: Vec2 | None = Field(None, description="Velocity at t = 0 [m/s]; default at rest.")
-    end_at_rest: bool | None = Field(None, description="Stop at the end (default true).")
+    max_accel: float | None = Field(default=None, description="Bound on the acceleration |a| [m/s^2].")
+    start_velocity: Vec2 | None = Field(default=None, description="Velocity at t = 0 [m/s]; default at rest.")
+    end_at_rest: bool | None = Field(default=None, description="Stop at the end (default true).")
 
     required_keys: ClassVar[tuple[str, ...]] = ("max_speed", "max_accel")
 
@@ -245,10 +247,10 @@ class UnicycleRobot(SpeedBoundedRobot):
     |turn rate| <= max_turn_rate, |v| >= min_speed, heading continuous across segments."""
 
     dynamics: Literal["unicycle"] = Field(description="Flat model of the robot (see README).")
-    max_turn_rate: float | None = Field(None, description="Bound on the turn rate |d heading/dt| [rad/s].")
-    start_heading: float | None = Field(None, description="Heading at t = 0 [rad] from +x; default 0.")
+    max_turn_rate: float | None = Field(default=None, description="Bound on the turn rate |d heading/dt| [rad/s].")
+    start_heading: float | None = Field(default=None, description="Heading at t = 0 [rad] from +x; default 0.")
     min_speed: float | None = Field(
-        None, description="Least speed [m/s] (keeps the heading defined); default 0.2 max_speed."
+        default=None, description="Least speed [m/s] (keeps the heading defined); default 0.2 max_speed."
     )
 
     required_keys: ClassVar[tuple[str, ...]] = ("max_speed", "max_turn_rate")
@@ -308,15 +310,15 @@ class Formation(_Model):
     robots: list[str] = Field(description="Member robots (at least two).")
     activity: str = Field(description="Activity name that every member robot has.")
     phase: Literal["transit", "action", "both"] = Field(
-        "both",
+        default="both",
         description="Which segments of the activity the formation holds in: the transit to it, the action, or both.",
     )
     min_distance: float | None = Field(
-        None, description="Least pairwise distance [m] (r_S); default: mission separation."
+        default=None, description="Least pairwise distance [m] (r_S); default: mission separation."
     )
-    max_distance: float | None = Field(None, description="Largest pairwise distance [m] (r_I).")
+    max_distance: float | None = Field(default=None, description="Largest pairwise distance [m] (r_I).")
     offsets: list[Vec2] | None = Field(
-        None, description="Fixed position [x, y] [m] of each member relative to the first."
+        default=None, description="Fixed position [x, y] [m] of each member relative to the first."
     )
 
 
@@ -333,10 +335,10 @@ class Mission(_Model):
     relations: list[Relation] = Field(default_factory=list)
     formations: list[Formation] = Field(default_factory=list)
     source: SkipJsonSchema[str] = Field(
-        "<string>", exclude=True, description="Where the mission came from (not a TOML key)."
+        default="<string>", exclude=True, description="Where the mission came from (not a TOML key)."
     )
     text: SkipJsonSchema[str] = Field(
-        "", exclude=True, description="The TOML source, when loaded from TOML (not a TOML key)."
+        default="", exclude=True, description="The TOML source, when loaded from TOML (not a TOML key)."
     )
 
     @property

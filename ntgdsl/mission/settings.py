@@ -26,9 +26,9 @@ class SolverScales(NamedTuple):
 class SplineSettings(Table):
     """The ``[spline]`` table: the paper's k, l, m."""
 
-    order: int = Field(6, description="B-spline order k (degree k-1).")
-    intervals: int = Field(4, description="Number of uniform knot intervals l per segment.")
-    smoothness: int = Field(3, description="Smoothness conditions m at interior breakpoints (C^(m-1)).")
+    order: int = Field(default=6, description="B-spline order k (degree k-1).")
+    intervals: int = Field(default=4, description="Number of uniform knot intervals l per segment.")
+    smoothness: int = Field(default=3, description="Smoothness conditions m at interior breakpoints (C^(m-1)).")
 
     @property
     def coefficients(self) -> int:
@@ -39,68 +39,70 @@ class SplineSettings(Table):
 class CostWeights(Table):
     """The ``[cost]`` table."""
 
-    time: float = Field(1.0, description="alpha_T, weight on the sum of squared segment durations [1/s^2].")
-    effort: float = Field(0.1, description="alpha_u, weight on the sum of integral |u|^2 dt.")
+    time: float = Field(default=1.0, description="alpha_T, weight on the sum of squared segment durations [1/s^2].")
+    effort: float = Field(default=0.1, description="alpha_u, weight on the sum of integral |u|^2 dt.")
 
 
 class SolverSettings(Table):
     """The ``[solver]`` table: the trust-region SQP and its QP backend."""
 
     backend: str = Field(
-        "piqp", description="QP backend (see `ntg backends`); piqp by default, see README for why not osqp."
+        default="piqp", description="QP backend (see `ntg backends`); piqp by default, see README for why not osqp."
     )
     max_iterations: int = Field(
-        200, description="SQP iteration limit (unicycle missions take tens to ~150 iterations)."
+        default=200, description="SQP iteration limit (unicycle missions take tens to ~150 iterations)."
     )
-    tolerance: float = Field(1e-6, description="Relative tolerance on the step and on the merit decrease.")
+    tolerance: float = Field(default=1e-6, description="Relative tolerance on the step and on the merit decrease.")
     feasibility_tolerance: float | None = Field(
-        None,
+        default=None,
         description="Largest constraint violation accepted as feasible [m]; default 1e-4 m per 100 m of the "
         "mission's length scale (the median leg of its routes).",
     )
     trust_radius: float | None = Field(
-        None,
+        default=None,
         description="Initial trust radius on coefficient steps [m]; "
         "default 20 m per 100 m of the mission's length scale.",
     )
     penalty: float | None = Field(
-        None,
+        default=None,
         description="Initial l1 penalty weight on constraint violation [cost/m]; default 100 for a length scale of "
         "100 m, inversely proportional to it (multipliers are cost per length).",
     )
     stall_tolerance: float = Field(
-        3e-4,
+        default=3e-4,
         description="A feasible plan whose merit fell by less than this (relative) over the last 3 accepted SQP "
         "steps has converged. Many robots in contact converge linearly: against 1e-4, 3e-4 saves 20-45 % of the "
         "iterations of 16-32 crossing robots for 0.02-0.08 % of cost.",
     )
     qp_tolerance: float | None = Field(
-        None,
+        default=None,
         description="Absolute and relative tolerance of each QP solve; default the backend's own (1e-7, osqp 1e-5).",
     )
     region_facets: int = Field(
-        16,
+        default=16,
         description="Facets of the regular polygon inscribed in each target circle that every control point "
         "of an action must lie in (the curve then stays in the circle at all times).",
     )
     samples_per_segment: int = Field(
-        16,
+        default=16,
         description="Least number of keep-out samples per segment "
         "(more on long segments: about separation_rate per second).",
     )
-    separation_rate: float = Field(20.0, description="Least separation / range samples per second of a segment [Hz].")
+    separation_rate: float = Field(
+        default=20.0, description="Least separation / range samples per second of a segment [Hz]."
+    )
     time_limit: float | None = Field(
-        None,
+        default=None,
         description="Wall-clock limit on one solve [s] (with disjunctive relations: on the whole branch and bound).",
     )
     mode: Literal["centralized", "distributed"] = Field(
-        "centralized",
+        default="centralized",
         description="centralized: one NLP over every robot; distributed: one NTG module per robot (formation "
         "members share one) and a coordinator that makes their coupled times and separation agree in rounds.",
     )
-    max_rounds: int = Field(100, description="Distributed mode: the most rounds of the coordinator.")
+    max_rounds: int = Field(default=100, description="Distributed mode: the most rounds of the coordinator.")
     max_branches: int = Field(
-        100,
+        default=100,
         description="With disjunctive relations: the most problems the branch and bound hands to the SQP "
         "(relaxations, and choices of one relation per disjunctive statement).",
     )
