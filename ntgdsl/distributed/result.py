@@ -70,7 +70,7 @@ class Round:
         }
 
 
-@dataclass
+@dataclass(repr=False)
 class DistributedSolution(Solution):
     """A plan made by one module per robot: the joint plan over the whole mission's transcription.
 

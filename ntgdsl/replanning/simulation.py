@@ -82,7 +82,7 @@ class ReplanRecord:
         }
 
 
-@dataclass
+@dataclass(repr=False)
 class Simulation:
     """What :func:`simulate` returns (times [s], positions [m], speeds [m/s]).
 
@@ -125,6 +125,12 @@ class Simulation:
     status: SimulationStatus = SimulationStatus.FAILED
     violations: list[str] = field(default_factory=list)
     min_separation: float = math.inf
+
+    def __repr__(self) -> str:
+        return (
+            f"Simulation({self.mission.name!r}, {self.status.value}, {len(self.replans)} re-solves, "
+            f"{len(self.events)} events, noise {self.noise:g} m)"
+        )
 
     @property
     def plan(self) -> AnySolution:

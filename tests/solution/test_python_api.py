@@ -157,9 +157,14 @@ def test_a_replanned_plan_samples_and_tabulates_like_a_plan(paper: ntgdsl.Soluti
 def test_reprs_are_one_short_line_and_html_views_exist(paper: ntgdsl.Solution) -> None:
     report = verify(paper)
     replanned = ntgdsl.replan(paper, 5.0)
-    for obj in (paper, paper.mission, report, replanned):
+    m = paper.mission
+    distributed = ntgdsl.solve(m.model_copy(update={"solver": m.solver.model_copy(update={"mode": "distributed"})}))
+    for obj in (paper, paper.mission, report, replanned, distributed):
         text = repr(obj)
         assert "\n" not in text and len(text) < 200, text
+    assert repr(distributed).startswith("DistributedSolution('lian_murray_2003', converged")
+    sim = ntgdsl.simulate(m, [], period=100.0)
+    assert repr(sim) == "Simulation('lian_murray_2003', completed, 1 re-solves, 0 events, noise 0 m)"
     assert repr(paper).startswith("Solution('lian_murray_2003', converged, cost 1303.5, 6 iterations, 3 robots")
     assert repr(report) == "Report('lian_murray_2003', OK, 8/8 checks passed)"
     for obj in (paper, paper.mission, report):
