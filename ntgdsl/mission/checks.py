@@ -16,6 +16,7 @@ from typing import Any
 from ntgdsl.errors import MissionError, Problem
 from ntgdsl.mission.relations import GAP_RELATIONS
 from ntgdsl.mission.schema import Mission, Robot
+from ntgdsl.mission.settings import POSITIVE_SOLVER_KEYS
 from ntgdsl.mission.static_checks import static_problems
 
 
@@ -145,15 +146,7 @@ def _solver(m: Mission) -> list[Problem]:
     for key in ("max_iterations", "samples_per_segment", "max_branches", "max_rounds"):
         if getattr(sv, key) < (2 if key == "samples_per_segment" else 1):
             add(f"solver.{key}", f"must be >= {2 if key == 'samples_per_segment' else 1}, got {getattr(sv, key)}")
-    for key in (
-        "tolerance",
-        "stall_tolerance",
-        "feasibility_tolerance",
-        "qp_tolerance",
-        "trust_radius",
-        "penalty",
-        "separation_rate",
-    ):
+    for key in POSITIVE_SOLVER_KEYS:
         if getattr(sv, key) is not None and getattr(sv, key) <= 0:
             add(f"solver.{key}", f"must be > 0, got {getattr(sv, key)}")
     if sv.time_limit is not None and sv.time_limit <= 0:

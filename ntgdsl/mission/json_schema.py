@@ -13,6 +13,7 @@ import copy
 from typing import Any
 
 from ntgdsl.mission.schema import ROBOT_CLASSES, Mission
+from ntgdsl.mission.settings import POSITIVE_SOLVER_KEYS
 
 Bound = dict[str, float]
 """One JSON Schema bound of a number: ``{"minimum": 0}`` or ``{"exclusiveMinimum": 0}``."""
@@ -31,19 +32,7 @@ BOUNDS: dict[str, dict[str, Bound]] = {
         "samples_per_segment": {"minimum": 2.0},
         "max_branches": {"minimum": 1.0},
         "max_rounds": {"minimum": 1.0},
-        **{
-            key: POSITIVE
-            for key in (
-                "tolerance",
-                "stall_tolerance",
-                "feasibility_tolerance",
-                "qp_tolerance",
-                "trust_radius",
-                "penalty",
-                "separation_rate",
-                "time_limit",
-            )
-        },
+        **{key: POSITIVE for key in (*POSITIVE_SOLVER_KEYS, "time_limit")},
     },
     "Target": {"radius": POSITIVE},
     "Zone": {"radius": POSITIVE},

@@ -43,6 +43,19 @@ class CostWeights(Table):
     effort: float = Field(default=0.1, description="alpha_u, weight on the sum of integral |u|^2 dt.")
 
 
+POSITIVE_SOLVER_KEYS = (
+    "tolerance",
+    "stall_tolerance",
+    "feasibility_tolerance",
+    "qp_tolerance",
+    "trust_radius",
+    "penalty",
+    "separation_rate",
+)
+"""The ``[solver]`` numbers that must be > 0 when given (checked by :mod:`ntgdsl.mission.checks`, stated by
+:mod:`ntgdsl.mission.json_schema`; ``time_limit`` too, checked with its unit)."""
+
+
 class SolverSettings(Table):
     """The ``[solver]`` table: the trust-region SQP and its QP backend."""
 

@@ -25,6 +25,18 @@ PAPER = REPO / "missions" / "lian_murray_2003.toml"
 runner = CliRunner()
 
 
+def interrupt_at(monkeypatch: pytest.MonkeyPatch, k_stop: int) -> None:
+    """Ctrl-C as SQP iteration ``k_stop`` (0-based) starts, in every solve of the test."""
+    original = Sqp._iteration
+
+    def interrupted(self: Sqp, it, k):  # noqa: ANN001, ANN202
+        if k == k_stop:
+            raise KeyboardInterrupt
+        return original(self, it, k)
+
+    monkeypatch.setattr(Sqp, "_iteration", interrupted)
+
+
 def test_ctrl_c_in_the_sqp_logs_the_last_iterate_and_exits_130(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Ctrl-C as the fourth SQP iteration starts: the log holds the plan after three, the very iterate that a solve
     limited to three iterations ends at; the second file is not run."""
@@ -33,14 +45,7 @@ def test_ctrl_c_in_the_sqp_logs_the_last_iterate_and_exits_130(tmp_path: Path, m
     paper = ntgdsl.load_mission(PAPER)
     three = ntgdsl.solve(paper.model_copy(update={"solver": paper.solver.model_copy(update={"max_iterations": 3})}))
     assert three.result.iterations == 3
-    original = Sqp._iteration
-
-    def interrupted_at_3(self: Sqp, it, k):  # noqa: ANN001, ANN202
-        if k == 3:
-            raise KeyboardInterrupt
-        return original(self, it, k)
-
-    monkeypatch.setattr(Sqp, "_iteration", interrupted_at_3)
+    interrupt_at(monkeypatch, 3)
     second = tmp_path / "second.toml"
     second.write_text(PAPER.read_text(encoding="utf-8"), encoding="utf-8")
     r = runner.invoke(app, ["solve", str(PAPER), str(second), "-o", str(tmp_path), "--json"])
@@ -95,14 +100,7 @@ def test_sigterm_during_a_32_robot_crossing_leaves_a_valid_log(tmp_path: Path) -
 def test_in_python_the_interrupt_carries_the_plan_of_the_last_iterate(monkeypatch: pytest.MonkeyPatch) -> None:
     import ntgdsl
 
-    original = Sqp._iteration
-
-    def interrupted_at_2(self: Sqp, it, k):  # noqa: ANN001, ANN202
-        if k == 2:
-            raise KeyboardInterrupt
-        return original(self, it, k)
-
-    monkeypatch.setattr(Sqp, "_iteration", interrupted_at_2)
+    interrupt_at(monkeypatch, 2)
     with pytest.raises(ntgdsl.Interrupted) as e:
         ntgdsl.solve(PAPER)
     plan = e.value.partial
