@@ -1,17 +1,18 @@
 """The scale benchmark: how the solver does as the team grows, on instances no parameter was tuned on.
 
 Usage: python benchmarks/bench_scale.py [--swap 8,16,32,64] [--crossings 16,32] [--seeds 1-10] [--grid 16]
-                                        [--formation 16,64] [--backend piqp] [--plot docs/figures/scale.png]
-                                        [--json out.json]
+                                        [--formation 16,64] [--pond 3] [--backend piqp]
+                                        [--plot docs/figures/scale.png] [--json out.json]
 
 Instances from :mod:`ntgdsl.mission.scenarios`: ``swap(N)`` (N robots on a circle, each to the opposite point:
 everyone crosses the centre), ``crossings(N, seed)`` (robots enter a square from two edges and visit two
 random targets each; every seed a different instance), ``grid_swap(N)`` (a grid, each robot to its mirror
-point) and ``formation_change(N)`` (a line abreast into a circle). Each instance is solved once in a fresh
-worker process (so its peak resident memory is its own: the figure includes the interpreter and the imported
-libraries, about 100 MB) and checked by the independent verifier. The paper mission is timed in the same run (median of
-five solves before the instances and five after) and every time is also given as a multiple of it: this
-machine is shared and noisy, and the ratio is what compares between runs.
+point), ``formation_change(N)`` (a line abreast into a circle) and ``pond_patrol(N, seed, 5)`` (unicycles
+visiting five waypoints each round a pond, in order and within time windows; every seed a different instance).
+Each instance is solved once in a fresh worker process (so its peak resident memory is its own: the figure
+includes the interpreter and the imported libraries, about 100 MB) and checked by the independent verifier. The
+paper mission is timed in the same run (median of five solves before the instances and five after) and every time is
+also given as a multiple of it: this machine is shared and noisy, and the ratio is what compares between runs.
 
 Per instance: robots, SQP iterations, rejected steps, largest QP (rows), wall time [s] and its ratio to the
 paper mission, the QP backend's share of it, cost, verified, peak memory [MB]. Per group (swap, or crossings of
@@ -68,6 +69,8 @@ def _solve(spec: tuple[str, str, int, int, str]) -> Outcome:
         if kind == "grid"
         else scenarios.formation_change(n)
         if kind == "formation"
+        else scenarios.pond_patrol(n, seed, 5)
+        if kind == "pond"
         else scenarios.crossings(n, seed)
     )
     t0 = time.perf_counter()
@@ -118,6 +121,8 @@ def specs(args: argparse.Namespace) -> list[tuple[str, str, int, int, str]]:
     out += [(f"formation {n}", f"formation change {n}", n, 0, args.backend) for n in _ints(args.formation)]
     for n in _ints(args.crossings):
         out += [(f"crossings {n}", f"crossings {n} s{s}", n, s, args.backend) for s in _ints(args.seeds)]
+    for n in _ints(args.pond):
+        out += [(f"pond {n}", f"pond patrol {n} s{s}", n, s, args.backend) for s in _ints(args.seeds)]
     return out
 
 
@@ -203,6 +208,7 @@ def main() -> None:
     ap.add_argument("--crossings", default="16,32")
     ap.add_argument("--grid", default="16", help="grid swaps of these sizes")
     ap.add_argument("--formation", default="16,64", help="formation changes of these sizes")
+    ap.add_argument("--pond", default="3", help="pond patrols of these team sizes (unicycles, five waypoints each)")
     ap.add_argument("--seeds", default="1-10")
     ap.add_argument("--backend", default="piqp")
     ap.add_argument("--plot", type=Path, default=None, help="save wall time against N (log-log) here")

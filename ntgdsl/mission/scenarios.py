@@ -11,8 +11,10 @@ Two scenarios that multi-robot planners are measured on, as validated :class:`Mi
   and columns cross at once, in lanes one grid step apart.
 * :func:`formation_change` -- N robots in a line abreast change into a circle ahead of them, each to the
   circle point of its rank (no two paths need cross, but neighbours crowd in the middle).
+* :func:`pond_patrol` -- unicycles (speed and turn-rate limits) visit random waypoints around a pond, in
+  order and within time windows.
 
-All use single integrators with ``|u_x|, |u_y| <= 10`` [m/s] and a separation of 3 [m].
+All but :func:`pond_patrol` use single integrators with ``|u_x|, |u_y| <= 10`` [m/s] and a separation of 3 [m].
 """
 
 from __future__ import annotations
@@ -168,3 +170,47 @@ def formation_change(n: int, separation: float = 3.0, hold: float = 1.0) -> Miss
         [],
     )
     return loads_mission(text, source=f"<formation_change_{n}>")
+
+
+def pond_patrol(n: int = 3, seed: int = 0, waypoints: int = 3) -> Mission:
+    """``n`` unicycles (``|v| <= 8`` [m/s], ``|turn rate| <= 0.5`` [rad/s]) around a pond.
+
+    The pond is a keep-out circle of radius 25 [m] at the origin; robot i starts 100 [m] out at angle
+    2 pi i / n, heading along the shore (counter-clockwise), and visits ``waypoints`` waypoints in order (targets
+    of radius 4 [m], 2 [s] each) drawn on a ring of radius 40-60 [m], each at most a quarter turn on from the last.
+    Every visit has a time window: with c the time to fly the straight legs to it so far at 6 [m/s], it may start
+    no earlier than 0.6 c and must end by 1.8 c plus 2 [s] per visit so far plus 2 [s] (the windows bind, but leave
+    room for the detour round the pond and the turns). Separation 5 [m]. The same ``seed`` gives the same mission.
+    """
+    if n < 1 or waypoints < 1:
+        raise ValueError(f"n and waypoints must be >= 1, got {n} and {waypoints}")
+    rng = np.random.default_rng(seed)
+    out = [
+        f'[mission]\nname = "pond_patrol_{n}_s{seed}"\n'
+        f'description = "{n} unicycles visit waypoints round a pond in order, within time windows (seed {seed})"\n'
+        "separation = 5.0\n",
+        "[solver]\nmax_iterations = 200\n",
+        '[[zones]]\nname = "pond"\ncenter = [0.0, 0.0]\nradius = 25.0\n',
+    ]
+    robots = []
+    for i in range(n):
+        a0 = 2.0 * math.pi * i / n
+        start = np.array([100.0 * math.cos(a0), 100.0 * math.sin(a0)])
+        here, angle, clock, acts = start, a0, 0.0, []
+        for k in range(waypoints):
+            angle += rng.uniform(0.15, 0.5) * math.pi
+            w = rng.uniform(40.0, 60.0) * np.array([math.cos(angle), math.sin(angle)])
+            clock += float(np.hypot(*(w - here))) / 6.0
+            name = f"w{i}_{k}"
+            out.append(f'[[targets]]\nname = "{name}"\nposition = [{w[0]:.4f}, {w[1]:.4f}]\nradius = 4.0\n')
+            acts.append(
+                f'  {{ name = "visit{k}", target = "{name}", min_duration = 2.0, '
+                f"earliest_start = {0.6 * clock:.2f}, latest_end = {2.0 + 1.8 * clock + 2.0 * (k + 1):.2f} }}"
+            )
+            here = w
+        robots.append(
+            f'[[robots]]\nname = "u{i}"\ndynamics = "unicycle"\nstart = [{start[0]:.4f}, {start[1]:.4f}]\n'
+            f"start_heading = {a0 + math.pi / 2:.6f}\nmax_speed = 8.0\nmax_turn_rate = 0.5\n"
+            "activities = [\n" + ",\n".join(acts) + ",\n]\n"
+        )
+    return loads_mission("\n".join(out + robots), source=f"<pond_patrol_{n}_s{seed}>")

@@ -32,6 +32,8 @@ class Trial:
     """Actual decrease of the merit."""
     ratio: float
     """Actual over predicted decrease."""
+    predicted: float
+    """The decrease the QP's model predicted."""
     res: QPResult
     """The QP result the step came from."""
     x_scaled: np.ndarray | None
@@ -83,3 +85,40 @@ class Iterate:
         self.history.append(it)
         if self.on_iteration is not None:
             self.on_iteration(it)
+
+    def record_qp(
+        self,
+        k: int,
+        violation: float,
+        qp_rows: int,
+        res: QPResult,
+        build_time: float,
+        trial: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+        accepted: bool = False,
+        stopped: bool = False,
+    ) -> None:
+        """Record iteration k at the point as it now is (largest row ``violation``): its QP of ``qp_rows`` rows, that
+        QP's ``res`` and ``build_time`` [s] before the backend's set-up, and ``trial`` = (step, predicted, actual,
+        ratio) of its step."""
+        step, predicted, actual, ratio = trial
+        self.record(
+            Iteration(
+                k,
+                self.J,
+                violation,
+                self.phi,
+                self.mu,
+                self.radius,
+                step,
+                predicted,
+                actual,
+                ratio,
+                accepted,
+                res.status.value,
+                res.iterations,
+                res.solve_time,
+                build_time + res.setup_time,
+                qp_rows,
+                stopped=stopped,
+            )
+        )

@@ -52,8 +52,9 @@ class Linearization:
 
     ``ids`` are the block's stable row ids and ``value`` their values c(v). The model has one QP row
     per id unless ``group`` is given: then QP row r belongs to ``ids[group[r]]`` (an id may have
-    several QP rows, e.g. the two branches of a convex |.|; all take the value of their id at v, and
-    the model's violation of the id is the largest of its rows'). ``row`` indexes QP rows.
+    several QP rows, e.g. the two branches of a convex |.|; each takes the value of its id at v plus its
+    ``offset`` (<= 0, none by default: a branch that is slack at v), and the model's violation of the id is the
+    largest of its rows'). ``row`` indexes QP rows.
     """
 
     ids: np.ndarray
@@ -62,11 +63,18 @@ class Linearization:
     col: np.ndarray
     val: np.ndarray
     group: np.ndarray | None = None
+    offset: np.ndarray | None = None
 
     @property
     def owner(self) -> np.ndarray:
         """For every QP row, the position in ``ids`` of the row id it models."""
         return np.arange(len(self.ids)) if self.group is None else self.group
+
+    @property
+    def row_values(self) -> np.ndarray:
+        """Every QP row's value at v: its id's value plus its offset."""
+        values = self.value[self.owner]
+        return values if self.offset is None else values + self.offset
 
 
 class ConstraintBlock(ABC):

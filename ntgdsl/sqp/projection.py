@@ -140,7 +140,7 @@ class Projection:
             rows.append(lin.row + off)
             cols.append(lin.col)
             data.append(lin.val)
-            cs.append(lin.value[lin.owner])
+            cs.append(lin.row_values)
             off += len(lin.owner)
         Jn = (
             sp.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(off, n))
@@ -191,7 +191,8 @@ class Projection:
         c_all = np.concatenate(c_new)
         m_lin = len(self.model.kept_linear)
         u = qp.u.copy()
-        u[m_lin:] = -(c_all[rows.owner] - rows.jac_dot(d))
+        offset = 0.0 if rows.offset is None else rows.offset
+        u[m_lin:] = -(c_all[rows.owner] + offset - rows.jac_dot(d))
         qp2 = QP(qp.P, qp.q, qp.A, qp.l, u, qp.lb, qp.ub)
         try:
             if self.backend is None:

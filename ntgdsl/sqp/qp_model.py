@@ -72,6 +72,8 @@ class Rows:
     owner: np.ndarray
     parts: list[tuple[ConstraintBlock, np.ndarray]]  # (term, ids) in row order
     qp_rows: list[int] = field(default_factory=list)  # QP rows of each part
+    offset: np.ndarray | None = None
+    """Per QP row, ``c`` minus its id's value (<= 0; :attr:`Linearization.offset`), None: all 0."""
 
     @property
     def J(self) -> sp.csr_matrix:
@@ -90,7 +92,7 @@ class Rows:
     def id_values(self) -> np.ndarray:
         """c(v) of every id (each of its QP rows has it)."""
         out = np.zeros(self.n_ids)
-        out[self.owner] = self.c
+        out[self.owner] = self.c if self.offset is None else self.c - self.offset
         return out
 
     def violation(self, lin: np.ndarray) -> np.ndarray:
@@ -146,7 +148,7 @@ class QPModel:
         """
         box = StepBox(radius, self.scale, timing, last_step)
         self.box = box
-        rows, cols, data, cs, owners, parts, counts = [], [], [], [], [], [], []
+        rows, cols, data, cs, offsets, owners, parts, counts = [], [], [], [], [], [], [], []
         off = n_ids = 0
         for ti, (term, (ids, c)) in enumerate(zip(self.blocks, vals, strict=True)):
             keep = c > -term.screen_distance(radius) if term.screened else np.ones(len(c), bool)
@@ -165,7 +167,8 @@ class QPModel:
             rows.append(lin.row + off)
             cols.append(lin.col)
             data.append(lin.val)
-            cs.append(lin.value[owner])
+            cs.append(lin.row_values)
+            offsets.append(np.zeros(len(owner)) if lin.offset is None else lin.offset)
             owners.append(owner + n_ids)
             parts.append((term, sel))
             counts.append(len(owner))
@@ -183,6 +186,7 @@ class QPModel:
             np.concatenate(owners),
             parts,
             counts,
+            np.concatenate(offsets),
         )
 
     def assemble(self, v: np.ndarray, mu: float, radius: float, rows: Rows) -> tuple[QP, float, np.ndarray]:
@@ -244,6 +248,22 @@ class QPModel:
         ub = np.concatenate([ubx, np.full(ns, np.inf)])
         return QP(P, q, A, l, u, lb, ub), J0, g
 
+    def merit(self, qp: QP, rows: Rows, g: np.ndarray, d: np.ndarray, J: float, nonlinear_penalty: float) -> float:
+        """The model of the merit at the step d of the last QP built, ``qp`` with its ``rows``: the cost's quadratic
+        model (J and g at v) plus the penalty of the rows' linearizations, plus the penalty of the nonlinear rows
+        the QP leaves out at their value at v (``nonlinear_penalty``: mu times the l1 violation of every nonlinear
+        row at v). The QP's linear rows are hard: d mends them."""
+        n = self.problem.n
+        Pd = qp.P[:n, :n]
+        dHd = 2.0 * d @ (Pd @ d) - float(Pd.diagonal() @ d**2)  # d' P d from the upper triangle
+        lin = rows.c + rows.jac_dot(d) if len(rows.c) else np.zeros(0)
+        # rows the QP leaves out (thinned or screened, violated or not) keep their violation in the model:
+        # at d = 0 the model is the merit (else a thinned-out violated stretch promises a decrease no
+        # step gives: the 64-robot swap then shrank its radius to nothing at a predicted 1 100)
+        kept = float(self.row_penalty @ rows.violation(rows.c)) if len(rows.c) else 0.0
+        rest = nonlinear_penalty - kept
+        return float(J + g @ d + 0.5 * dHd + float(self.row_penalty @ rows.violation(lin)) + max(rest, 0.0))
+
     def grow_sticky(self, v: np.ndarray, rows: Rows, vals_t: list, d: np.ndarray | None = None) -> bool:
         """Watch rows violated at the trial point that the QP at v did not contain; True if any can enter it and,
         given the QP's step ``d``, d breaks the linearization of one of them. (If d keeps them all, the QP with
@@ -269,7 +289,7 @@ class QPModel:
         """Whether the step d breaks the linearization at v (in the last trust box) of rows ``ids``."""
         lin = term.linearize(v, ids, self.box)
         J = sp.csr_matrix((lin.val, (lin.row, lin.col)), shape=(len(lin.owner), len(v)))
-        return bool(np.any(lin.value[lin.owner] + J @ d > 0.0))
+        return bool(np.any(lin.row_values + J @ d > 0.0))
 
     def columns(self, nq: int) -> np.ndarray:
         """Units of the ``nq`` variables of a QP over the step (and slacks after it): the trust box times

@@ -14,7 +14,9 @@ early steps cannot collide robots whose crossing times they moved, and the end g
 
 When a step would be rejected, a second-order correction re-solves the same QP with the constraint values taken
 at the trial point (Nocedal & Wright, sec. 18.3), which keeps steps on curved constraints (velocity continuity,
-turn rate) instead of shrinking the trust region. Ctrl-C raises :class:`~ntgdsl.errors.Interrupted` (last iterate).
+turn rate) instead of shrinking the trust region; a step still rejected is tried at half its length (one merit
+evaluation, as a line search would) before the radius shrinks. Ctrl-C raises :class:`~ntgdsl.errors.Interrupted`
+(last iterate).
 
 Step acceptance by the ratio of actual to predicted decrease of the merit ``phi(v) = J(v) + mu * sum max(0,
 c_i(v))`` (all rows, not only screened ones); trust radius and penalty updates follow TrajOpt (Schulman et al.
@@ -65,6 +67,8 @@ class Sqp:
     polish_above = 1e-3
     """A converged plan whose largest violation exceeds this fraction of the feasibility tolerance (1e-7 m
     at the default) gets one exact polish step (:meth:`ntgdsl.sqp.projection.Projection.polish`)."""
+    backtrack = 0.5
+    """The fraction of a step that would be rejected tried before the radius shrinks (:meth:`_backtrack`)."""
     stall_steps = 3
     """Accepted steps over which the stall test measures progress."""
     timing_floor = 1.0 / 64.0
@@ -204,31 +208,9 @@ class Sqp:
         accepted: bool = False,
         stopped: bool = False,
     ) -> None:
-        """Record iteration k at the iterate as it now is: its QP, that QP's ``res`` and ``build_time`` [s] before
-        the backend's set-up, and ``trial`` = (step, predicted, actual, ratio) of its step."""
+        """Record iteration k (:meth:`ntgdsl.sqp.iterate.Iterate.record_qp`)."""
         self.iterate = it.v  # the variables after this iteration (a live view draws their paths)
-        step, predicted, actual, ratio = trial
-        it.record(
-            Iteration(
-                k,
-                it.J,
-                self.max_violation(it.vals),
-                it.phi,
-                it.mu,
-                it.radius,
-                step,
-                predicted,
-                actual,
-                ratio,
-                accepted,
-                res.status.value,
-                res.iterations,
-                res.solve_time,
-                build_time + res.setup_time,
-                qp.m,
-                stopped=stopped,
-            )
-        )
+        it.record_qp(k, self.max_violation(it.vals), qp.m, res, build_time, trial, accepted, stopped)
 
     def _evaluate(self, it: Iterate) -> None:
         """The merit, cost, violation and values at the iterate's point."""
@@ -326,8 +308,11 @@ class Sqp:
             # at the trial point, which pulls the step back onto curved constraints; only for a step
             # that would be rejected (on an acceptable one it cost a QP and saved no iteration)
             trial = self._second_order_correction(it, trial, qp, rows, predicted)
-        accepted = self._take(it, trial, step)
-        self._record(it, k, qp, trial.res, tb, (step, predicted, trial.actual, trial.ratio), accepted)
+        if not self._acceptable(trial) and not it.polishing:
+            trial = self._backtrack(it, trial, qp, rows, g)
+        taken = float(np.max(np.abs(trial.d) / self.model.scale)) if n else 0.0
+        accepted = self._take(it, trial, taken)
+        self._record(it, k, qp, trial.res, tb, (taken, trial.predicted, trial.actual, trial.ratio), accepted)
         log.debug(
             "it %2d J=%.6g viol=%.2e mu=%.0e Δ=%.3g step=%.3g pred=%.3e act=%.3e ρ=%.2f %s",
             k,
@@ -344,17 +329,8 @@ class Sqp:
         self._converged(it, accepted, trial.new_rows, predicted, step, slack)
 
     def _model_merit(self, it: Iterate, qp: QP, rows: Rows, g: np.ndarray, d: np.ndarray) -> float:
-        """The QP's model of the merit at the step d."""
-        n = self.problem.n
-        Pd = qp.P[:n, :n]
-        dHd = 2.0 * d @ (Pd @ d) - float(Pd.diagonal() @ d**2)  # d' P d from the upper triangle
-        lin = rows.c + rows.jac_dot(d) if len(rows.c) else np.zeros(0)
-        # rows the QP leaves out (thinned or screened, violated or not) keep their violation in the model:
-        # at d = 0 the model is the merit (else a thinned-out violated stretch promises a decrease no
-        # step gives: the 64-robot swap then shrank its radius to nothing at a predicted 1 100)
-        kept = float(self.model.row_penalty @ rows.violation(rows.c)) if len(rows.c) else 0.0
-        rest = it.mu * (it.V - self.problem.linear_violation(it.v)) - kept  # the QP's linear rows are hard: mended by d
-        return float(it.J + g @ d + 0.5 * dHd + float(self.model.row_penalty @ rows.violation(lin)) + max(rest, 0.0))
+        """The QP's model of the merit at the step d (:meth:`ntgdsl.sqp.qp_model.QPModel.merit`)."""
+        return self.model.merit(qp, rows, g, d, it.J, it.mu * (it.V - self.problem.linear_violation(it.v)))
 
     def _trial(self, it: Iterate, d: np.ndarray, predicted: float, res: QPResult, x_scaled: np.ndarray | None) -> Trial:
         """The merit at ``v + d`` and its ratio of actual to ``predicted`` decrease."""
@@ -362,7 +338,7 @@ class Sqp:
         phi_t, J_t, V_t, vals_t = self.merit(v_try, it.mu, it.radius)
         actual = it.phi - phi_t
         ratio = actual / predicted if predicted > 0 else (1.0 if actual >= 0 else -1.0)
-        return Trial(d, v_try, phi_t, J_t, V_t, vals_t, actual, ratio, res, x_scaled)
+        return Trial(d, v_try, phi_t, J_t, V_t, vals_t, actual, ratio, predicted, res, x_scaled)
 
     def _second_order_correction(self, it: Iterate, trial: Trial, qp: QP, rows: Rows, predicted: float) -> Trial:
         """The trial of the corrected step if it does better than ``trial`` and meets no unseen row, else ``trial``."""
@@ -379,10 +355,28 @@ class Sqp:
             return better
         return trial
 
+    def _acceptable(self, trial: Trial) -> bool:
+        """Whether a trial's merit fell, by enough of what its model predicted."""
+        return trial.ratio > self.eta_accept and trial.actual >= 0
+
+    def _backtrack(self, it: Iterate, trial: Trial, qp: QP, rows: Rows, g: np.ndarray) -> Trial:
+        """Half the step of a trial that would be rejected, if that is acceptable (its rows violated and not in the
+        QP watched from now on); else the trial. One merit evaluation instead of another QP: on 32 crossing robots
+        the half step was acceptable on most rejections (median 23 -> 17 SQP iterations over ten seeds)."""
+        d = self.backtrack * trial.d
+        predicted = it.phi - self._model_merit(it, qp, rows, g, d)
+        if predicted <= 0:
+            return trial
+        half = self._trial(it, d, predicted, trial.res, None)
+        if not self._acceptable(half):
+            return trial
+        half.new_rows = self.model.grow_sticky(it.v, rows, half.vals, d) or trial.new_rows
+        return half
+
     def _take(self, it: Iterate, trial: Trial, step: float) -> bool:
         """Accept or reject a trial (``step``: its length in trust-box units); update the timing allowance and
         the radius. Returns whether it was accepted."""
-        accepted = trial.ratio > self.eta_accept and trial.actual >= 0
+        accepted = self._acceptable(trial)
         # the timing allowance (see the module docstring): a rejection with no unseen rows blames the model
         if it.polishing:
             pass  # the end game keeps the whole allowance: every step lands feasible

@@ -76,6 +76,34 @@ def test_formation_change_goes_from_a_line_to_a_circle(n: int) -> None:
     assert gaps.min() >= sep
 
 
+@pytest.mark.parametrize("seed", [0, 3])
+def test_pond_patrol_is_unicycles_round_a_pond_in_time_windows(seed: int) -> None:
+    """pond_patrol(n, seed, k): n unicycles start 100 m out, k waypoints each on the 40-60 m ring around the pond
+    (a keep-out circle of 25 m at the origin), every visit with an earliest start below its latest end; the same
+    seed gives the same mission. Solved: converged, verified at every instant (the pond and the windows included),
+    each robot's visits in order."""
+    m = scenarios.pond_patrol(3, seed, 3)
+    assert [z.name for z in m.zones] == ["pond"] and m.zones[0].radius == 25.0
+    for r in m.robots:
+        assert r.dynamics == "unicycle" and math.hypot(*r.start) == pytest.approx(100.0)
+        assert len(r.activities) == 3
+        for a in r.activities:
+            assert 40.0 - 1e-3 <= math.hypot(*m.target(a.target).position) <= 60.0 + 1e-3
+            assert a.earliest_start is not None and a.latest_end is not None and a.earliest_start < a.latest_end
+    assert m.text == scenarios.pond_patrol(3, seed, 3).text != scenarios.pond_patrol(3, seed + 1, 3).text
+    sol = ntgdsl.solve(m, "piqp")
+    assert sol.result.status is Status.CONVERGED
+    assert verify(sol).ok
+    for r, plan in zip(m.robots, sol.robots(), strict=True):
+        visits = {s.activity: s for s in plan.segments if s.kind == "action"}
+        for a, b in zip(r.activities, r.activities[1:], strict=False):
+            assert visits[a.name].end <= visits[b.name].start + 1e-9
+        for a in r.activities:
+            assert a.earliest_start - 1e-6 <= visits[a.name].start and visits[a.name].end <= a.latest_end + 1e-6
+    with pytest.raises(ValueError, match="n and waypoints must be >= 1"):
+        scenarios.pond_patrol(0)
+
+
 def test_eight_robot_swap_converges_in_few_iterations() -> None:
     """Eight robots crossing the centre at once: converged, verified at every instant, in at most 25 SQP
     iterations (78 for 16 robots and 127 for 32 before the separation's timing model)."""

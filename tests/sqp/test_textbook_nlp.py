@@ -260,3 +260,34 @@ def test_without_a_backend_the_sqp_builds_qps_but_does_not_solve() -> None:
     assert qp.n >= 2 and "textbook" in kinds
     with pytest.raises(BackendError, match="backend"):
         sqp.solve(np.zeros(2))
+
+
+@pytest.mark.parametrize(
+    ("make", "start", "optimum", "radius"),
+    [
+        (disc, (0.0, 0.0), np.array([2.0, 1.0]) / np.sqrt(5.0), 2.0),
+        (disc, (0.0, 0.0), np.array([2.0, 1.0]) / np.sqrt(5.0), 0.5),
+        (hyperbola, (3.0, 0.5), np.array([1.0, 1.0]), 2.0),
+        (hyperbola, (6.0, 0.2), np.array([1.0, 1.0]), 0.5),
+        (hyperbola, (0.2, 8.0), np.array([1.0, 1.0]), 0.5),
+    ],
+)
+def test_half_a_rejected_step_is_tried_before_another_qp(make, start, optimum, radius) -> None:
+    """A step whose merit does not fall enough is tried at half its length (a merit evaluation, no QP) before the
+    trust region shrinks: the same optimum in far fewer QPs than with that turned off, and every accepted step,
+    halved ones included, decreased the merit by more than ``eta_accept`` of its model's prediction."""
+    qps = {}
+    for backtrack in (0.5, 0.0):
+        nlp = make()
+        backend = Counting()
+        settings = SqpSettings(radius, 10.0, feasibility_tolerance=1e-9, tolerance=1e-10, stall_tolerance=0.0)
+        sqp = Sqp(nlp, backend, settings)
+        sqp.backtrack = backtrack
+        res = sqp.solve(np.array(start))
+        assert res.status is Status.CONVERGED
+        np.testing.assert_allclose(res.v, optimum, atol=1e-4)
+        for it in res.history:
+            if it.accepted:
+                assert it.actual >= 0 and it.ratio > sqp.eta_accept
+        qps[backtrack] = len(backend.calls)
+    assert qps[0.5] <= 0.7 * qps[0.0], qps

@@ -204,11 +204,51 @@ def test_separation_model_bounds_every_row_over_any_feasible_step(name, seed):
     J = np.zeros((len(lin.owner), tr.layout.n))
     np.add.at(J, (lin.row, lin.col), lin.val)
     model = np.full(len(common), -np.inf)
-    np.maximum.at(model, lin.owner, lin.value[lin.owner] + J @ d)
+    np.maximum.at(model, lin.owner, lin.row_values + J @ d)
     true = c_w[np.searchsorted(ids_w, common)]
     assert np.all(model >= true - 1e-9), float(np.max(true - model))
     # and the bound is not vacuous: somewhere the step brings two robots within a few metres of the model
     assert np.min(model - true) < 5.0
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_row_on_a_robot_long_at_rest_does_not_hold_the_clocks(seed):
+    """A row at time t of a pair whose robot q ended its schedule at H_q < t: q stays at its end as long as a step
+    moves H_q' - t_a' by less than g = t - H_q. In a box whose durations cannot move the clocks that far, the row
+    has one QP row with nothing on q's durations; without a box, its second branch starts g v_q below the row's value
+    and rises at v_q per second by which the step brings H_q' past t_a'. (That branch stood at the row's value
+    before: every such row held both clocks to v_q metres per second of drift, a linear tail on 32 crossing robots.)"""
+    tr = tr_of("paper")
+    term = _terms(tr, "separation")
+    v, _ = _feasible_pair(tr, seed)
+    ids = term._all_ids(v, np.inf)  # every row, however far from active
+    geo = term._geometry(v, ids)
+    T = v[tr.layout.T_slice]
+    H = term._horizons(T)
+    idle = np.where(geo["parked_q"], geo["t"] - H[geo["q"]], 0.0)
+    long_idle = ids[idle > 1.0]
+    assert len(long_idle) > 10  # the paper's three schedules end apart: rows after the shortest one's end
+    n, nc = tr.layout.n, tr.layout.T_slice.start
+    q = geo["q"][idle > 1.0]
+    q_durations = [nc + np.asarray(tr.timeline.robot_segments[r]) for r in q]
+    small_box = box(tr, 1.0, 0.02, 1.0)  # durations move by 0.02 s each: the clocks drift by far less than 1 s
+    lin = term.linearize(v, long_idle, small_box)
+    assert len(lin.owner) == len(long_idle)  # one QP row each
+    J = _qp_rows(lin, n)
+    for i, cols in enumerate(q_durations):
+        assert not np.any(J[i, cols]), i
+    # no box: two branches; the second one's value at v is g v_q below the row's, its slope on q's end v_q
+    free = term.linearize(v, long_idle, None)
+    Jf = _qp_rows(free, n)
+    g = idle[idle > 1.0]
+    for i, cols in enumerate(q_durations):
+        mine = np.flatnonzero(free.owner == i)
+        assert len(mine) == 2
+        vq = tr.speed[q[i]]
+        np.testing.assert_allclose(free.row_values[mine], [free.value[i], free.value[i] - vq * g[i]], rtol=1e-12)
+        # lengthening q's last segment by x moves H_q' by x: the branch rises by v_q x
+        np.testing.assert_allclose(Jf[mine[1], cols[-1]], vq, rtol=1e-12)
+        assert Jf[mine[0], cols[-1]] == 0.0
 
 
 def _qp_rows(lin, n: int) -> np.ndarray:
@@ -280,8 +320,8 @@ def test_split_rows_are_a_share_of_the_coupled_row_each(seed):
         d[nc:] = rng.normal(0.0, 0.3, n - nc)
         mc = np.full(len(ids), -np.inf)
         mm = np.full(len(ids), -np.inf)
-        np.maximum.at(mc, coupled.owner, coupled.value[coupled.owner] + Jc @ d)
-        np.maximum.at(mm, mixed.owner, mixed.value[mixed.owner] + Jm @ d)
+        np.maximum.at(mc, coupled.owner, coupled.row_values + Jc @ d)
+        np.maximum.at(mm, mixed.owner, mixed.row_values + Jm @ d)
         assert np.all(mm >= mc - 1e-9), float(np.max(mc - mm))
     np.testing.assert_array_equal(mixed.value, coupled.value)
 

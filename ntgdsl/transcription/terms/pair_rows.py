@@ -18,6 +18,7 @@ def pair_rows(
     has_B: np.ndarray,
     split: np.ndarray,
     share: np.ndarray,
+    offset_minus: np.ndarray | None = None,
 ) -> Linearization:
     r"""The QP rows of ``ids``: coupled, or split robot by robot where ``split``.
 
@@ -28,7 +29,8 @@ def pair_rows(
     robot kept on its side of a plane between the two samples: a linear safe corridor), and the id's
     modelled violation, the largest of its rows', is at least the coupled one's, the same at the
     iterate. p's row touches p's coefficients and durations, q's rows q's coefficients and the clocks'
-    durations: a split pair does not join the two robots' coefficients in the KKT system.
+    durations: a split pair does not join the two robots' coefficients in the KKT system. The rows with s_- take
+    ``offset_minus`` (per id, <= 0; none by default) on top of the id's value (scaled as q's row where split).
     """
     base_r, base_c, base_v, is_q = base
     cr, ccol, cv = clocks
@@ -68,4 +70,9 @@ def pair_rows(
         sm[dtB3] * wq[cr[dtB3]],
     ]
     group = np.concatenate([r1, np.flatnonzero(second), np.flatnonzero(third)])
-    return Linearization(ids, value, np.concatenate(r_all), np.concatenate(c_all), np.concatenate(v_all), group)
+    offset = None
+    if offset_minus is not None:
+        # row A and q's s_+ row of a split id: none; row B of a coupled id, q's s_- row of a split one: theirs
+        on_B = np.where(coupled, offset_minus, 0.0)[second]
+        offset = np.concatenate([np.zeros(n), on_B, (offset_minus * wq)[third]])
+    return Linearization(ids, value, np.concatenate(r_all), np.concatenate(c_all), np.concatenate(v_all), group, offset)
