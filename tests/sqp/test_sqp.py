@@ -481,7 +481,7 @@ def test_the_timing_allowance_keeps_its_floor_after_a_model_rejection() -> None:
             seen.append((before, self.timing, it.polishing))
             return accepted
 
-    tr = ntgdsl.transcribe(scenarios.crossings(8, 1))
+    tr = ntgdsl.transcribe(scenarios.crossings(8, 4))  # seed 1 had one until rejected steps were halved first
     res = Watched(tr, make_backend("piqp")).solve(initial_guess(tr))
     assert res.status is Status.CONVERGED
     after = [t for rejected, t, polishing in seen if rejected and not polishing]
