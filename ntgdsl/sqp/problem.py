@@ -155,7 +155,7 @@ class SqpSettings:
     """How the SQP runs on one problem; lengths in the problem's unit (:attr:`Problem.length_scale`)."""
 
     trust_radius: float
-    """Initial trust radius, and the scale of its cap (4 x) and floor."""
+    """Initial trust radius, and the scale of its cap and floor."""
     penalty: float
     """Initial l1 penalty weight [cost per unit length of violation]."""
     feasibility_tolerance: float

@@ -67,6 +67,10 @@ class Sqp:
     polish_above = 1e-3
     """A converged plan whose largest violation exceeds this fraction of the feasibility tolerance (1e-7 m
     at the default) gets one exact polish step (:meth:`ntgdsl.sqp.projection.Projection.polish`)."""
+    radius_cap = 64.0
+    """Largest trust radius, as a multiple of the initial one: it binds only where good steps keep using their whole
+    box, far from the optimum (the paper mission drawn 100 times larger, same weights: 22 SQP iterations at 4, 11 at
+    64; no scale-benchmark instance reached either)."""
     backtrack = 0.5
     """The fraction of a step that would be rejected tried before the radius shrinks (:meth:`_backtrack`)."""
     stall_steps = 3
@@ -91,7 +95,7 @@ class Sqp:
         self.timing = 1.0
         """The separation's timing allowance (see the module docstring)."""
         self.trust_radius = s.trust_radius
-        """The trust radius the SQP starts from, and the scale of its cap (4 x) and floor."""
+        """The trust radius the SQP starts from, and the scale of its cap (:attr:`radius_cap`) and floor."""
         self.first_radius: float | None = None
         """Trust radius of the first QP when it should differ from :attr:`trust_radius` (a warm start known
         to be close to the solution: :func:`ntgdsl.replanning.replan.replan` with nothing changed); None: the same."""
@@ -396,7 +400,7 @@ class Sqp:
                 it.v = self.projection.restore(it.v)
                 it.phi, it.J, it.V, it.vals = self.merit(it.v, it.mu, it.radius)
             if trial.ratio > self.eta_good and step > 0.9 * it.radius:
-                it.radius = min(2.0 * it.radius, 4.0 * self.trust_radius)
+                it.radius = min(2.0 * it.radius, self.radius_cap * self.trust_radius)
             elif step < 0.25 * it.radius:
                 it.radius = max(4.0 * step, 1e-3 * self.trust_radius)  # track the steps actually taken
         elif not trial.new_rows:

@@ -356,7 +356,7 @@ def _durations(tr: Discretization, paths: dict[int, list[np.ndarray]]) -> np.nda
         for g in tl.robot_segments[ri]:
             if tl.segments[g].kind == "transit":
                 need = robot.min_travel_time(_length(paths[g]), 0.0) / model.initial_speed_fraction()
-                pref[g] = max(pref[g], need)
+                pref[g] = max(pref[g], need, _cheapest_time(m, _arc(paths[g])[2]))
     edges = list(net.edges) + [Edge(s.end_node, s.start_node, -pref[s.gid], "initial guess") for s in tl.segments]
     if negative_cycle(tl.n_nodes, edges) is None:
         D = shortest_paths(tl.n_nodes, edges)
@@ -365,6 +365,15 @@ def _durations(tr: Discretization, paths: dict[int, list[np.ndarray]]) -> np.nda
         D = net.distance
     earliest = -D[:, 0]
     return np.array([earliest[s.end_node] - earliest[s.start_node] for s in tl.segments])
+
+
+def _cheapest_time(m: Mission, length: float) -> float:
+    """The duration [s] that minimizes the cost of flying ``length`` [m] straight at constant speed,
+    ``alpha_T T^2 + alpha_u length^2 / T``: ``(alpha_u length^2 / (2 alpha_T))^(1/3)`` (0 without a time weight:
+    then only the speed bound sets it)."""
+    if m.cost.time <= 0.0:
+        return 0.0
+    return float((m.cost.effort * length**2 / (2.0 * m.cost.time)) ** (1.0 / 3.0))
 
 
 def initial_guess(tr: Discretization) -> np.ndarray:

@@ -40,13 +40,17 @@ from ntgdsl.temporal.network import TemporalNetwork, check_temporal
 from ntgdsl.transcription.bspline import SplineBasis, spline_basis  # noqa: F401  (the inherited field's type)
 from ntgdsl.transcription.discretization import Discretization, Layout
 from ntgdsl.transcription.hessian_pattern import HessianPattern, build_hessian_pattern, effort_pattern
-from ntgdsl.transcription.initial_guess import initial_durations
+from ntgdsl.transcription.initial_guess import initial_durations, initial_guess
 from ntgdsl.transcription.linear_rows import LinearRowBuilder
 from ntgdsl.transcription.row_labels import RowLabels
 from ntgdsl.transcription.terms import Term, build_terms
 from ntgdsl.transcription.user_terms import QuadraticCost, UserTerms
 
 log = logging.getLogger(__name__)
+
+PENALTY_FLOOR = 10.0
+"""The default penalty is at least this times the cost's largest gradient on a coefficient at the first guess
+[cost per m that moving one control point can save] (:attr:`Transcription.penalty_floor`)."""
 
 
 @dataclass(kw_only=True)
@@ -84,13 +88,23 @@ class Transcription(Discretization):
         scale.flags.writeable = False
         return scale
 
+    @cached_property
+    def penalty_floor(self) -> float:
+        """The least default penalty [cost per unit length]: :data:`PENALTY_FLOOR` times the cost's largest gradient
+        on a coefficient at the first guess. The default, 100 per m for 100 m legs, follows the mission's length but
+        not its cost, which its weights set: the paper mission drawn 1 000 times larger with the same weights costs
+        10^6 times more, and its 0.1 per m is 0.004 times that gradient. Every shipped mission and scale-benchmark
+        instance has 11-272 times it (the floor leaves them as they were)."""
+        g = self.cost_derivatives(initial_guess(self))[1][: self.layout.T_slice.start]
+        return PENALTY_FLOOR * float(np.max(np.abs(g), initial=0.0))
+
     @property
     def sqp_settings(self) -> SqpSettings:
         """The mission's ``[solver]`` settings for the SQP, its lengths resolved (:attr:`Mission.solver_scales`)."""
         s, scales = self.mission.solver, self.mission.solver_scales
         return SqpSettings(
             trust_radius=scales.trust_radius,
-            penalty=scales.penalty,
+            penalty=scales.penalty if s.penalty is not None else max(scales.penalty, self.penalty_floor),
             feasibility_tolerance=scales.feasibility_tolerance,
             max_iterations=s.max_iterations,
             tolerance=s.tolerance,

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import ntgdsl
 from ntgdsl.mission import Mission
+from ntgdsl.sqp.backends import make_backend
+from ntgdsl.sqp.trust_region import Sqp
+from ntgdsl.transcription.initial_guess import initial_guess
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
@@ -96,3 +101,77 @@ def test_given_settings_are_kept_in_metres() -> None:
         }
     )
     assert given.solver_scales == (5.0, 7.0, 1e-3)
+
+
+@pytest.mark.parametrize("s", [1e-2, 1e2, 1e3])
+def test_a_scaled_copy_with_the_same_weights_converges(s) -> None:
+    """The paper mission drawn s times larger (speeds too, times the same) with its cost weights unchanged: its cost
+    is now another trade-off (at 1e3 the effort, ~s^2, outweighs the time term and the optimum flies ~100 times
+    slower), but it converges, verified, within 2 x the original's 6 iterations + 5. Three things make it: the first
+    guess flies each leg in the time that is cheapest for it at constant speed when that is longer than the speed
+    bound's; the default penalty is at least 10 times the cost's largest gradient on a control point at that guess;
+    and the trust radius may grow to 64 times its start (at 4 it took 49 iterations). Before: 22 iterations at 1e2,
+    the iteration limit at 1e3."""
+    base = ntgdsl.load_mission(MISSIONS / "lian_murray_2003.toml")
+    copy = scaled(base, s)
+    copy = copy.model_copy(update={"cost": base.cost})
+    sol = ntgdsl.solve(copy)
+    assert sol.converged, sol.result.message
+    assert ntgdsl.verify(sol).ok
+    assert sol.iterations <= 2 * 6 + 5
+    tr = ntgdsl.transcribe(copy)
+    g = tr.cost_derivatives(initial_guess(tr))[1][: tr.layout.T_slice.start]  # cost per m of a control point's move
+    floor = 10.0 * float(np.max(np.abs(g)))
+    assert sol.result.history[0].penalty == pytest.approx(max(copy.solver_scales.penalty, floor), rel=1e-9)
+
+
+def test_a_given_penalty_is_not_raised_to_the_floor() -> None:
+    """A ``[solver] penalty`` the mission sets is the first penalty, however small against the cost's gradient."""
+    base = ntgdsl.load_mission(MISSIONS / "lian_murray_2003.toml")
+    copy = scaled(base, 1e3).model_copy(update={"cost": base.cost})
+    copy = copy.model_copy(update={"solver": copy.solver.model_copy(update={"penalty": 0.5})})
+    tr = ntgdsl.transcribe(copy)
+    assert tr.sqp_settings.penalty == 0.5 < tr.penalty_floor
+    res = Sqp(tr, make_backend("piqp"), dataclasses.replace(tr.sqp_settings, max_iterations=1)).solve(initial_guess(tr))
+    assert res.history[0].penalty == 0.5
+
+
+def test_the_first_guess_flies_each_leg_no_faster_than_is_cheapest() -> None:
+    """Each transit of the first guess lasts at least ``(alpha_u L^2 / (2 alpha_T))^(1/3)``, the minimizer of
+    ``alpha_T T^2 + alpha_u L^2 / T`` (a straight leg of length L flown at constant speed): on the paper mission as
+    drawn, and on its copy 1 000 times larger with the same weights (whose legs that makes 100 times longer in time
+    than the speed bound's)."""
+    m = ntgdsl.load_mission(MISSIONS / "lian_murray_2003.toml")
+    for mission in (m, scaled(m, 1e3).model_copy(update={"cost": m.cost})):
+        tr = ntgdsl.transcribe(mission)
+        v = initial_guess(tr)
+        T = v[tr.layout.T_slice]
+        a_T, a_u = mission.cost.time, mission.cost.effort
+        for g, seg in enumerate(tr.timeline.segments):
+            if seg.kind != "transit":
+                continue
+            c = tr.layout.cols(g)
+            # the guess's control points lie on the leg's polyline: its length is at least the straight distance
+            start = np.array([v[c.x][0], v[c.y][0]])
+            end = np.array([v[c.x][-1], v[c.y][-1]])
+            L = float(np.hypot(*(end - start)))
+            assert T[g] >= (a_u * L**2 / (2 * a_T)) ** (1 / 3) * (1 - 1e-9)
+
+
+@pytest.mark.parametrize("offset", [1e4, 1e6])
+def test_a_scene_far_from_the_origin_solves_alike(offset) -> None:
+    """The paper mission moved ``offset`` metres along both axes (map coordinates of a local grid, say): the same
+    iterations and cost (relative 1e-6), verified."""
+    base = ntgdsl.load_mission(MISSIONS / "lian_murray_2003.toml")
+    d = base.model_dump()
+    for t in d["targets"]:
+        t["position"] = [x + offset for x in t["position"]]
+    for z in d["zones"]:
+        z["center"] = [x + offset for x in z["center"]]
+    for r in d["robots"]:
+        r["start"] = [x + offset for x in r["start"]]
+    far = Mission.model_validate(d)
+    a, b = ntgdsl.solve(base), ntgdsl.solve(far)
+    assert b.converged and ntgdsl.verify(b).ok
+    assert b.iterations == a.iterations
+    assert b.cost == pytest.approx(a.cost, rel=1e-6)
