@@ -62,12 +62,17 @@ class TemporalInconsistency(NtgError, ValueError):
     cycle
         The mission statements on a negative cycle of the temporal network,
         in cycle order; together they cannot hold.
+    paths
+        The TOML key path of each statement (``relations[0]``, ``robots[1].activities[0].latest_end``; empty where
+        none), named after it in the message; None: no paths.
     """
 
-    def __init__(self, source: str, cycle: list[str]) -> None:
+    def __init__(self, source: str, cycle: list[str], paths: list[str] | None = None) -> None:
         self.source = source
         self.cycle = list(cycle)
-        super().__init__(f"{source}: inconsistent timing, these statements cannot all hold: " + "; ".join(self.cycle))
+        self.paths = list(paths) if paths is not None else [""] * len(self.cycle)
+        named = [f"{c} ({p})" if p else c for c, p in zip(self.cycle, self.paths, strict=True)]
+        super().__init__(f"{source}: inconsistent timing, these statements cannot all hold: " + "; ".join(named))
 
 
 class EventsError(MissionError):

@@ -64,10 +64,15 @@ def invalid_record(path: str, e: MissionError | TemporalInconsistency) -> dict[s
     if isinstance(e, MissionError):
         d["problems"] = [{"path": p.path, "message": p.message} for p in e.problems]
     else:
+        # the whole contradiction first (at its first statement's key path), then each statement at its own
         d["problems"] = [
-            {"path": "", "message": "inconsistent timing, these statements cannot all hold: " + "; ".join(e.cycle)}
-        ]
+            {
+                "path": e.paths[0] if e.paths else "",
+                "message": "inconsistent timing, these statements cannot all hold: " + "; ".join(e.cycle),
+            }
+        ] + [{"path": p, "message": c} for c, p in zip(e.cycle, e.paths, strict=True)]
         d["cycle"] = list(e.cycle)
+        d["paths"] = list(e.paths)
     return d
 
 

@@ -23,8 +23,8 @@ from typing import Literal
 import numpy as np
 
 from ntgdsl.errors import TemporalInconsistency
-from ntgdsl.mission import Mission, Relation
-from ntgdsl.temporal.timeline import Timeline, build_timeline
+from ntgdsl.mission import Activity, Mission, Relation
+from ntgdsl.temporal.timeline import Segment, Timeline, build_timeline
 
 log = logging.getLogger(__name__)
 
@@ -56,6 +56,8 @@ class Edge:
     v: int
     w: float
     label: str
+    path: str = ""
+    """TOML key path of the statement (``relations[2]``, ``robots[0].activities[1].latest_end``); empty if none."""
 
 
 def relation_edges(
@@ -66,8 +68,10 @@ def relation_edges(
     label: str,
     min_gap: float | None = None,
     max_gap: float | None = None,
+    path: str = "",
 ) -> list[Edge]:
-    """Edges of ``X relation Y`` for intervals given as (start node, end node).
+    """Edges of ``X relation Y`` for intervals given as (start node, end node), labelled ``label`` (and the key path
+    ``path`` of the statement).
 
     Parameters
     ----------
@@ -86,13 +90,13 @@ def relation_edges(
     for a, op, b in ALLEN_DEFINITIONS[relation]:
         ua, ub = pts[a], pts[b]
         if op == "=":
-            edges += [Edge(ua, ub, 0.0, label), Edge(ub, ua, 0.0, label)]
+            edges += [Edge(ua, ub, 0.0, label, path), Edge(ub, ua, 0.0, label, path)]
         else:
             # a < b  <=>  a - b <= -gap  <=>  t[a] - t[b] <= -gap  (edge b -> a)
             gap = min_gap if (min_gap is not None and relation in ("before", "after")) else margin
-            edges.append(Edge(ub, ua, -gap, label))
+            edges.append(Edge(ub, ua, -gap, label, path))
             if max_gap is not None and relation in ("before", "after"):
-                edges.append(Edge(ua, ub, max_gap, label))  # b - a <= max_gap
+                edges.append(Edge(ua, ub, max_gap, label, path))  # b - a <= max_gap
     return edges
 
 
@@ -238,43 +242,36 @@ def network_edges(mission: Mission, timeline: Timeline) -> tuple[list[Edge], np.
         place, slack_prev, where = np.asarray(robot.start, dtype=float), 0.0, "its start"
         for seg_id in timeline.robot_segments[ri]:
             s = timeline.segments[seg_id]
-            act = next(a for a in robot.activities if a.name == s.activity)
+            ai, act = next((i, a) for i, a in enumerate(robot.activities) if a.name == s.activity)
             tgt = targets[act.target]
+            key = f"robots[{ri}].activities[{ai}]"
             if s.kind == "transit":
                 delta = np.asarray(tgt.position) - place
                 need = robot.min_travel_time(delta, slack_prev + tgt.radius)
                 if need > margin:
                     lo[seg_id] = need
                     label = f"{robot.name} needs >= {_fmt(need)} s to reach {tgt.name} from {where}"
+                    path = f"{key}.target"
                 else:
                     lo[seg_id] = margin
                     label = f"every segment lasts >= temporal_margin {_fmt(margin)} s ({robot.name} {s.name})"
+                    path = "mission.temporal_margin"
                 place, slack_prev, where = np.asarray(tgt.position, dtype=float), tgt.radius, tgt.name
             else:
                 ref = f"{robot.name}.{act.name}"
                 if act.min_duration > margin:
                     lo[seg_id] = act.min_duration
-                    label = f"{ref} min_duration {_fmt(act.min_duration)} s"
+                    label, path = f"{ref} min_duration {_fmt(act.min_duration)} s", f"{key}.min_duration"
                 else:
                     lo[seg_id] = margin
-                    label = f"{ref} lasts >= temporal_margin {_fmt(margin)} s"
+                    label, path = f"{ref} lasts >= temporal_margin {_fmt(margin)} s", "mission.temporal_margin"
+                edges += _window_edges(s, act, ref, key)
                 if act.max_duration is not None:
                     hi[seg_id] = act.max_duration
-                    edges.append(
-                        Edge(
-                            s.start_node, s.end_node, act.max_duration, f"{ref} max_duration {_fmt(act.max_duration)} s"
-                        )
-                    )
-                if act.earliest_start is not None:
-                    edges.append(
-                        Edge(s.start_node, 0, -act.earliest_start, f"{ref} earliest_start {_fmt(act.earliest_start)} s")
-                    )
-                if act.latest_end is not None:
-                    edges.append(Edge(0, s.end_node, act.latest_end, f"{ref} latest_end {_fmt(act.latest_end)} s"))
                 # the next transit leaves from this target (already so after a transit; needed after a resumed action)
                 place, slack_prev, where = np.asarray(tgt.position, dtype=float), tgt.radius, tgt.name
-            edges.append(Edge(s.end_node, s.start_node, -lo[seg_id], label))
-    for f in mission.formations:
+            edges.append(Edge(s.end_node, s.start_node, -lo[seg_id], label, path))
+    for fi, f in enumerate(mission.formations):
         members = [next(i for i, r in enumerate(mission.robots) if r.name == rn) for rn in f.robots]
         segs = [
             [
@@ -290,16 +287,49 @@ def network_edges(mission: Mission, timeline: Timeline) -> tuple[list[Edge], np.
                 label = f"formation '{f.name}' holds {f.robots[0]} and {f.robots[j]} together during {s0.name}"
                 for a, b in ((s0.start_node, sj.start_node), (s0.end_node, sj.end_node)):
                     if a != b:
-                        edges += [Edge(a, b, 0.0, label), Edge(b, a, 0.0, label)]
-    for rel in mission.relations:
+                        key = f"formations[{fi}]"
+                        edges += [Edge(a, b, 0.0, label, key), Edge(b, a, 0.0, label, key)]
+    for k, rel in enumerate(mission.relations):
         if not isinstance(rel.relation, str):
             # disjunctive: a choice, not a difference constraint (ntgdsl.temporal.allen_network,
             # ntgdsl.solution.branch_and_bound)
             continue
         x = _interval(timeline, rel.first)
         y = _interval(timeline, rel.second)
-        edges += relation_edges(rel.relation, x, y, margin, _relation_label(rel), rel.min_gap, rel.max_gap)
+        edges += relation_edges(
+            rel.relation, x, y, margin, _relation_label(rel), rel.min_gap, rel.max_gap, f"relations[{k}]"
+        )
     return edges, lo, hi
+
+
+def _window_edges(s: Segment, act: Activity, ref: str, key: str) -> list[Edge]:
+    """The edges of an action's max_duration, earliest_start and latest_end (``ref``: robot.activity; ``key``: the
+    activity's key path)."""
+    out = []
+    if act.max_duration is not None:
+        out.append(
+            Edge(
+                s.start_node,
+                s.end_node,
+                act.max_duration,
+                f"{ref} max_duration {_fmt(act.max_duration)} s",
+                f"{key}.max_duration",
+            )
+        )
+    if act.earliest_start is not None:
+        out.append(
+            Edge(
+                s.start_node,
+                0,
+                -act.earliest_start,
+                f"{ref} earliest_start {_fmt(act.earliest_start)} s",
+                f"{key}.earliest_start",
+            )
+        )
+    if act.latest_end is not None:
+        label = f"{ref} latest_end {_fmt(act.latest_end)} s"
+        out.append(Edge(0, s.end_node, act.latest_end, label, f"{key}.latest_end"))
+    return out
 
 
 def _interval(timeline: Timeline, ref: str) -> tuple[int, int]:
@@ -376,11 +406,13 @@ def check_temporal(mission: Mission, timeline: Timeline | None = None) -> Tempor
     cycle = negative_cycle(timeline.n_nodes, edges)
     if cycle is not None:
         labels: list[str] = []
+        paths: list[str] = []
         for e in cycle:
             if e.label not in labels:
                 labels.append(e.label)
+                paths.append(e.path)
         log.info("temporal network of %s inconsistent: %s", mission.source, labels)
-        raise TemporalInconsistency(mission.source, labels)
+        raise TemporalInconsistency(mission.source, labels, paths)
     D = shortest_paths(timeline.n_nodes, edges)
     log.debug("temporal network: %d time points, %d edges, consistent", timeline.n_nodes, len(edges))
     return TemporalNetwork(timeline, tuple(edges), D, lo, hi)

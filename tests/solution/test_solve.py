@@ -249,9 +249,14 @@ def test_cli_json_lines_name_every_file_in_order(tmp_path, infeasible_file):
         {"path": "targets[0].colour", "message": "unknown key 'colour' (valid: name, position, radius)"},
         {"path": "targets[0].radius", "message": "must be > 0 [m], got -2.0"},
     ]
-    assert objs[2]["problems"][0]["path"] == ""
     assert objs[2]["problems"][0]["message"].startswith("inconsistent timing, these statements cannot all hold: ")
     assert "r1.look latest_end 2 s" in objs[2]["cycle"]
+    # every statement of the contradiction at its key path: the whole first (at the first one's), then one by one
+    assert len(objs[2]["paths"]) == len(objs[2]["cycle"]) and all(objs[2]["paths"])
+    assert objs[2]["problems"][0]["path"] == objs[2]["paths"][0]
+    statements = zip(objs[2]["cycle"], objs[2]["paths"], strict=True)
+    assert objs[2]["problems"][1:] == [{"path": p, "message": c} for c, p in statements]
+    assert {"path": "robots[0].activities[0].latest_end", "message": "r1.look latest_end 2 s"} in objs[2]["problems"]
     assert f"{bad}: targets[0].radius: must be > 0 [m]" in r.stderr  # still told on stderr too
     # the worst over files: an invalid file after a failed plan is still 2, a failed plan alone 1
     r = runner.invoke(app, ["solve", "--no-log", "--json", str(infeasible_file), str(bad)])

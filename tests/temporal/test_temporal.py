@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import re
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,8 @@ from ntgdsl.errors import TemporalInconsistency
 from ntgdsl.mission import load_mission, loads_mission
 from ntgdsl.temporal.network import Edge, check_temporal, negative_cycle, network_edges, relation_edges, relation_holds
 from ntgdsl.temporal.timeline import build_timeline
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
 RELATIONS = [
     "before",
@@ -476,3 +479,44 @@ def test_negative_cycle_certificate(n: int, raw) -> None:
         assert cyc is not None
         assert all(a.v == b.u for a, b in zip(cyc, cyc[1:] + cyc[:1], strict=True))
         assert sum(e.w for e in cyc) < 0
+
+
+def _at(data: dict, path: str) -> object:
+    """The value at a TOML key path such as ``robots[1].activities[0].latest_end``."""
+    node: object = data
+    for part in path.split("."):
+        name, _, index = part.partition("[")
+        assert isinstance(node, dict) and name in node, (path, part)
+        node = node[name]
+        if index:
+            assert isinstance(node, list)
+            node = node[int(index[:-1])]
+    return node
+
+
+@pytest.mark.parametrize(
+    ("edit", "named"),
+    [
+        (("latest_end = 40.0", "latest_end = 4.0"), "robots[1].activities[1].latest_end"),
+        (("earliest_start = 30.0", "earliest_start = 30.0, latest_end = 31.0"), "robots[2].activities[0].latest_end"),
+    ],
+)
+def test_a_timing_contradiction_names_every_statement_at_its_key_path(edit, named) -> None:
+    """Each statement of a timing contradiction comes with the TOML key path it is written at: in the message, after
+    the statement, and in ``paths`` (aligned with ``cycle``). Every path resolves in the file, a duration or window
+    to the number the statement quotes, a travel time to the activity's target, which the statement names."""
+    text = (MISSIONS / "shared_tower.toml").read_text()
+    assert edit[0] in text
+    text = text.replace(*edit)
+    with pytest.raises(TemporalInconsistency, match=re.escape(f"({named})")) as info:
+        check_temporal(loads_mission(text, source="t.toml"))
+    e = info.value
+    assert named in e.paths and len(e.paths) == len(e.cycle)
+    data = tomllib.loads(text)
+    for statement, path in zip(e.cycle, e.paths, strict=True):
+        value = _at(data, path)
+        if path.endswith(("latest_end", "earliest_start", "min_duration", "max_duration")):
+            assert f"{value:.3g} s" in statement, (statement, path, value)
+        elif path.endswith(".target"):
+            assert f"to reach {value} " in statement, (statement, path)
+        assert f"{statement} ({path})" in str(e)
