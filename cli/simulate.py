@@ -179,13 +179,14 @@ def _write_log(sim: Simulation, log_path: Path, events: Path | None) -> None:
 
 def _print_summary(sim: Simulation, name: str, mission_file: Path, log_path: Path, as_json: bool) -> None:
     """The outcome of the simulation of mission ``name``: its ``--json`` summary line, or its status, re-solves,
-    least distance between robots [m], violations (on stderr) and log."""
+    least distance between robots [m], least clearance from a keep-out zone [m], violations (on stderr) and log."""
     summary = {
         "kind": "summary",
         "mission": name,
         "status": sim.status,
         "replans": len(sim.replans) - 1,
         "min_separation": sim.min_separation,
+        "min_zone_clearance": sim.min_zone_clearance,
         "violations": sim.violations,
         "log": str(log_path),
     }
@@ -194,9 +195,10 @@ def _print_summary(sim: Simulation, name: str, mission_file: Path, log_path: Pat
         return
     style = "green" if sim.status == "completed" else "red"
     sep = "n/a (one robot)" if not math.isfinite(sim.min_separation) else f"{sim.min_separation:.3f} m"
+    zone = "" if not math.isfinite(sim.min_zone_clearance) else f", closest to a zone {sim.min_zone_clearance:.3f} m"
     out.print(
         f"{escape(str(mission_file))}: simulation [{style}]{sim.status}[/{style}], {len(sim.replans) - 1} "
-        f"re-solves, least distance between robots {sep}",
+        f"re-solves, least distance between robots {sep}{zone}",
         highlight=False,
     )
     for v in sim.violations:

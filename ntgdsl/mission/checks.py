@@ -151,6 +151,8 @@ def _solver(m: Mission) -> list[Problem]:
             add(f"solver.{key}", f"must be > 0, got {getattr(sv, key)}")
     if sv.time_limit is not None and sv.time_limit <= 0:
         add("solver.time_limit", f"must be > 0 [s], got {sv.time_limit}")
+    if sv.margin < 0:
+        add("solver.margin", f"must be >= 0 [m], got {sv.margin}")
     return P
 
 

@@ -32,6 +32,7 @@ BOUNDS: dict[str, dict[str, Bound]] = {
         "samples_per_segment": {"minimum": 2.0},
         "max_branches": {"minimum": 1.0},
         "max_rounds": {"minimum": 1.0},
+        "margin": NON_NEGATIVE,
         **{key: POSITIVE for key in (*POSITIVE_SOLVER_KEYS, "time_limit")},
     },
     "Target": {"radius": POSITIVE},

@@ -108,6 +108,12 @@ class SolverSettings(Table):
         default=None,
         description="Wall-clock limit on one solve [s] (with disjunctive relations: on the whole branch and bound).",
     )
+    margin: float = Field(
+        default=0.0,
+        description="How far [m] a robot may stray from its plan and still keep the zones and the separation: the "
+        "plan keeps this much more from keep-out zones and twice it more separation (and less communication "
+        "range). For position noise of sigma [m] per tick in `ntg simulate`, about 3 sigma.",
+    )
     mode: Literal["centralized", "distributed"] = Field(
         default="centralized",
         description="centralized: one NLP over every robot; distributed: one NTG module per robot (formation "

@@ -385,7 +385,7 @@ def _check_settings(period: float, noise: float, rate: float) -> None:
 
 
 def _verdict(sim: Simulation, loop: _Loop, ok: bool) -> None:
-    """Check the executed motion and the final plan; set status, violations and min_separation."""
+    """Check the executed motion and the final plan; set status, violations, min_separation and min_zone_clearance."""
     out = []
     if not ok:
         out.append("no feasible plan at t = 0")
@@ -401,6 +401,8 @@ def _verdict(sim: Simulation, loop: _Loop, ok: bool) -> None:
             for z in world.zones:
                 d = np.hypot(st["x"][sel] - z.center[0], st["y"][sel] - z.center[1])
                 R = z.radius + r.safety_radius
+                if len(d):
+                    sim.min_zone_clearance = min(sim.min_zone_clearance, float(d.min()) - R)
                 if len(d) and d.min() < R - tol:
                     k = int(np.argmin(d))
                     out.append(

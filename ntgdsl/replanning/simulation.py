@@ -109,6 +109,9 @@ class Simulation:
         Why it failed, one sentence each (empty when completed).
     min_separation
         Least distance between two robots at a tick [m] (inf for one robot).
+    min_zone_clearance
+        Least distance of a robot at a tick from a keep-out zone in effect, beyond the zone's radius and the robot's
+        safety radius [m] (negative: inside; inf without zones): how close the run came.
     """
 
     mission: Mission
@@ -125,6 +128,7 @@ class Simulation:
     status: SimulationStatus = SimulationStatus.FAILED
     violations: list[str] = field(default_factory=list)
     min_separation: float = math.inf
+    min_zone_clearance: float = math.inf
 
     def __repr__(self) -> str:
         return (

@@ -50,7 +50,7 @@ from ntgdsl.solution.solution import Solution, action_schedule
 from ntgdsl.sqp.result import Status
 from ntgdsl.temporal.allen_network import AllenNetwork, allen_network
 from ntgdsl.temporal.choices import Choice, Outcome, Search, SearchNode, StopReason, resolved_mission
-from ntgdsl.temporal.network import check_temporal, relation_excess
+from ntgdsl.temporal.network import check_temporal, relation_excess, statement_paths
 
 log = logging.getLogger(__name__)
 
@@ -176,7 +176,8 @@ class _BranchAndBound:
                         f"{self.mission.source}: the branch and bound stopped at [solver] "
                         f"{self._cap_text()} before it solved any choice; raise it"
                     )
-                raise TemporalInconsistency(self.mission.source, list(dict.fromkeys(self.rejections)))
+                labels = list(dict.fromkeys(self.rejections))
+                raise TemporalInconsistency(self.mission.source, labels, statement_paths(self.mission, labels))
             i, best = min(failed, key=lambda x: x[1].result.violation)
             choice = dict(self.nodes[i].decided)
         choices = tuple(

@@ -31,7 +31,7 @@ from ntgdsl.errors import TemporalInconsistency
 from ntgdsl.mission import Mission, Relation
 from ntgdsl.temporal import allen
 from ntgdsl.temporal.choices import resolved_mission
-from ntgdsl.temporal.network import Edge, TemporalNetwork, check_temporal
+from ntgdsl.temporal.network import Edge, TemporalNetwork, check_temporal, statement_paths
 
 log = logging.getLogger(__name__)
 
@@ -182,7 +182,8 @@ class AllenNetwork:
         except _Limit:
             return None
         if found is None:
-            raise TemporalInconsistency(self.mission.source, list(dict.fromkeys(reasons)))
+            labels = list(dict.fromkeys(reasons))
+            raise TemporalInconsistency(self.mission.source, labels, statement_paths(self.mission, labels))
         return found
 
     def explain(self, atom_ids: list[int]) -> list[str]:
@@ -225,7 +226,7 @@ def allen_network(mission: Mission, temporal: TemporalNetwork | None = None) -> 
             activities[conflict.j],
             labels,
         )
-        raise TemporalInconsistency(mission.source, labels)
+        raise TemporalInconsistency(mission.source, labels, statement_paths(mission, labels))
     index = {a: k for k, a in enumerate(activities)}
     statements = []
     for k, rel in enumerate(mission.relations):

@@ -338,6 +338,15 @@ def _interval(timeline: Timeline, ref: str) -> tuple[int, int]:
     return (s.start_node, s.end_node)
 
 
+def statement_paths(mission: Mission, labels: list[str]) -> list[str]:
+    """The TOML key path of each statement label (empty where none is known): every timing edge's, and each
+    relation's own statement (a disjunctive one's too)."""
+    known = {e.label: e.path for e in network_edges(mission, build_timeline(mission))[0]}
+    for k, rel in enumerate(mission.relations):
+        known.setdefault(_relation_label(rel), f"relations[{k}]")
+    return [known.get(label, "") for label in labels]
+
+
 def _relation_label(rel: Relation) -> str:
     return rel.statement
 

@@ -35,6 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ntgdsl.mission import Mission
+from ntgdsl.mission.margin import with_margin
 from ntgdsl.sqp.problem import ConstraintBlock, SqpSettings
 from ntgdsl.temporal.network import TemporalNetwork, check_temporal
 from ntgdsl.transcription.bspline import SplineBasis, spline_basis  # noqa: F401  (the inherited field's type)
@@ -200,7 +201,7 @@ def transcribe(
     Parameters
     ----------
     mission
-        The mission.
+        The mission (its limits tightened by its ``[solver] margin``, :func:`ntgdsl.mission.margin.with_margin`).
     network
         Its temporal network (default :func:`~ntgdsl.temporal.network.check_temporal` of the mission).
     user
@@ -212,6 +213,7 @@ def transcribe(
         Segment durations [s] that scale the nonlinear rows (:attr:`Transcription.reference_durations`);
         default those of the initial guess (a re-solve passes the old problem's).
     """
+    mission = with_margin(mission)  # the plan keeps the limits tightened by [solver] margin
     network = network or check_temporal(mission)
     sp_ = mission.spline
     basis = spline_basis(sp_.order, sp_.intervals, sp_.smoothness)

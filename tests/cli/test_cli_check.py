@@ -260,7 +260,7 @@ second = "a.x"
     assert r.exit_code == 2, r.output
     assert r.stderr.strip() == (
         f"error: {f}: inconsistent timing, these statements cannot all hold: "
-        "a.x {before, meets} b.x; b.x before c.x; c.x {before, meets} a.x"
+        "a.x {before, meets} b.x (relations[0]); b.x before c.x (relations[1]); c.x {before, meets} a.x (relations[2])"
     )
 
 

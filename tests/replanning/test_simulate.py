@@ -190,10 +190,12 @@ def test_json_lines_are_one_per_replan_then_a_summary(simulated):
         "status": "completed",
         "replans": len(replans) - 1,
         "min_separation": summary["min_separation"],
+        "min_zone_clearance": summary["min_zone_clearance"],
         "violations": [],
         "log": str(log),
     }
     assert summary["min_separation"] >= 5.0 - 1e-3
+    assert summary["min_zone_clearance"] >= -1e-2  # the 1 cm the verdict allows for straight chords
     period = [d for d in replans if d["trigger"] == "period"]
     assert all(d["status"] == "converged" and d["warm"] for d in period)
 
@@ -456,3 +458,69 @@ def test_ctrl_c_ends_a_simulation_with_130_and_no_file(tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted: simulation stopped" in err and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["stdout.txt"]
+
+
+@pytest.mark.slow
+def test_a_margin_of_three_noise_sigmas_keeps_a_noisy_run_out_of_the_zones(tmp_path):
+    """``single_robot_threats`` flies along the edges of its threat zones. With position noise of 0.2 m per tick the
+    executed path enters a zone (the run fails, and says how deep); with ``[solver] margin = 0.6`` (3 sigma, the
+    advice of the docs) every plan keeps 0.6 m more from the zones and the same run completes, its closest approach
+    to a zone reported and outside it."""
+    text = (REPO / "missions" / "single_robot_threats.toml").read_text()
+    assert "[solver]" not in text
+    runs = {}
+    for margin in (0.0, 0.6):
+        f = tmp_path / f"m{margin}.toml"
+        f.write_text(text + f"\n[solver]\nmargin = {margin}\n")
+        res = runner.invoke(
+            app, ["simulate", str(f), "--noise", "0.2", "--seed", "2", "-o", str(tmp_path / f"{margin}.mcap"), "--json"]
+        )
+        runs[margin] = (res.exit_code, json.loads(res.stdout.splitlines()[-1]))
+    code, summary = runs[0.0]
+    assert code == 1 and summary["status"] == "failed"
+    assert any("in zone" in v for v in summary["violations"]) and summary["min_zone_clearance"] < -1e-2
+    code, summary = runs[0.6]
+    assert code == 0 and summary["status"] == "completed" and summary["violations"] == []
+    assert summary["min_zone_clearance"] >= -1e-2
+
+
+def test_a_margin_tightens_the_zones_and_the_separation_of_the_plan() -> None:
+    """``with_margin``: each robot's safety radius grows by the margin, the separation by twice it, the communication
+    range shrinks by twice it; the margin itself is then 0 (applying it twice changes nothing more). A plan made
+    with a margin keeps it from every zone, and verifies against the mission as written."""
+    from ntgdsl.mission.margin import with_margin
+
+    m = ntgdsl.load_mission(POPUP)
+    mm = m.model_copy(update={"solver": m.solver.model_copy(update={"margin": 1.5})})
+    t = with_margin(mm)
+    assert t.mission.separation == m.mission.separation + 3.0
+    assert [r.safety_radius for r in t.robots] == [r.safety_radius + 1.5 for r in m.robots]
+    assert t.solver.margin == 0.0 and with_margin(t) == t
+    assert [x.radius for x in t.targets] == [x.radius for x in m.targets]
+    plan = ntgdsl.solve(mm)
+    assert plan.converged and ntgdsl.verify(plan).ok
+    assert plan.mission.robots[0].safety_radius == m.robots[0].safety_radius  # the plan is of the mission as written
+    times = np.linspace(0.0, plan.horizon, 4001)
+    s = plan.sample(times)
+    for r in m.robots:
+        for z in m.zones:
+            d = np.hypot(s[r.name]["x"] - z.center[0], s[r.name]["y"] - z.center[1]) - z.radius - r.safety_radius
+            assert d.min() >= 1.5 - 1e-3, (r.name, z.name, d.min())
+
+
+@pytest.mark.slow
+def test_the_advised_margin_for_noise_of_five_centimetres_completes(tmp_path):
+    """The docs' advice for ``--noise 0.05``, ``margin = 0.15``: ``popup_threat`` (a zone on its path) completes, every
+    re-solve converged, no robot closer to a zone than the verdict's 1 cm tolerance allows."""
+    text = POPUP.read_text()
+    assert "[solver]" not in text
+    f = tmp_path / "popup.toml"
+    f.write_text(text + "\n[solver]\nmargin = 0.15\n")
+    res = runner.invoke(
+        app, ["simulate", str(f), "--noise", "0.05", "--seed", "3", "-o", str(tmp_path / "p.mcap"), "--json"]
+    )
+    lines = [json.loads(x) for x in res.stdout.splitlines()]
+    assert res.exit_code == 0, res.output
+    assert lines[-1]["status"] == "completed" and lines[-1]["violations"] == []
+    assert lines[-1]["min_zone_clearance"] >= -1e-2
+    assert all(d["status"] == "converged" for d in lines[:-1])

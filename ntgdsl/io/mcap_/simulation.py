@@ -144,6 +144,7 @@ def write_simulation(sim: Simulation, path: str | os.PathLike[str], events: tupl
         "status": sim.status,
         "replans": str(len(sim.replans) - 1),
         "min_separation": repr(float(sim.min_separation)),
+        "min_zone_clearance": repr(float(sim.min_zone_clearance)),
         "violations": json.dumps(sim.violations),
         "horizon": repr(float(sim.plan.horizon)),
         "cost": repr(float(sim.plan.cost)),
