@@ -14,6 +14,7 @@ import argparse
 import math
 from pathlib import Path
 
+from bench_scale import int_list
 from rich.console import Console
 from rich.table import Table
 
@@ -22,15 +23,6 @@ from ntgdsl.mission import scenarios
 from ntgdsl.mission.schema import Mission
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
-
-
-def _ints(text: str) -> list[int]:
-    """``"1-3"`` or ``"1,4"`` as integers."""
-    out: list[int] = []
-    for part in filter(None, text.split(",")):
-        lo, _, hi = part.partition("-")
-        out += list(range(int(lo), int(hi or lo) + 1))
-    return out
 
 
 def _with_margin(m: Mission, margin: float) -> Mission:
@@ -48,7 +40,7 @@ def main() -> None:
     ap.add_argument("--pond", default="3", help="seeds of pond patrols of three unicycles (three waypoints each)")
     args = ap.parse_args()
     missions = [(f.stem, ntgdsl.load_mission(f)) for f in sorted(MISSIONS.glob("*.toml"))]
-    missions += [(f"pond_patrol_3_s{s}", scenarios.pond_patrol(3, s, 3)) for s in _ints(args.pond)]
+    missions += [(f"pond_patrol_3_s{s}", scenarios.pond_patrol(3, s, 3)) for s in int_list(args.pond)]
     table = Table(title=f"ntg simulate with noise {args.noise:g} m per tick")
     columns = ("mission", "margin [m]", "seed", "verdict", "re-solves", "least separation [m]", "closest to a zone [m]")
     for col in columns:
@@ -57,7 +49,7 @@ def main() -> None:
     failed_with_advice = 0
     for name, m in missions:
         for margin in (0.0, advised):
-            for seed in _ints(args.seeds):
+            for seed in int_list(args.seeds):
                 sim = ntgdsl.simulate(_with_margin(m, margin), noise=args.noise, seed=seed)
                 verdict = sim.status.value if not sim.violations else f"{sim.status.value}: {sim.violations[0]}"
                 failed_with_advice += margin > 0 and sim.status.value != "completed"

@@ -105,7 +105,7 @@ def paper_time(backend: str, runs: int = 5) -> float:
     return statistics.median(times)
 
 
-def _ints(text: str) -> list[int]:
+def int_list(text: str) -> list[int]:
     """``"8,16"`` or ``"1-10"`` (or a mix) as integers."""
     out: list[int] = []
     for part in filter(None, text.split(",")):
@@ -116,13 +116,13 @@ def _ints(text: str) -> list[int]:
 
 def specs(args: argparse.Namespace) -> list[tuple[str, str, int, int, str]]:
     """Every instance to run, as (group, name, robots, seed, backend)."""
-    out = [(f"swap {n}", f"swap {n}", n, 0, args.backend) for n in _ints(args.swap)]
-    out += [(f"grid {n}", f"grid swap {n}", n, 0, args.backend) for n in _ints(args.grid)]
-    out += [(f"formation {n}", f"formation change {n}", n, 0, args.backend) for n in _ints(args.formation)]
-    for n in _ints(args.crossings):
-        out += [(f"crossings {n}", f"crossings {n} s{s}", n, s, args.backend) for s in _ints(args.seeds)]
-    for n in _ints(args.pond):
-        out += [(f"pond {n}", f"pond patrol {n} s{s}", n, s, args.backend) for s in _ints(args.seeds)]
+    out = [(f"swap {n}", f"swap {n}", n, 0, args.backend) for n in int_list(args.swap)]
+    out += [(f"grid {n}", f"grid swap {n}", n, 0, args.backend) for n in int_list(args.grid)]
+    out += [(f"formation {n}", f"formation change {n}", n, 0, args.backend) for n in int_list(args.formation)]
+    for n in int_list(args.crossings):
+        out += [(f"crossings {n}", f"crossings {n} s{s}", n, s, args.backend) for s in int_list(args.seeds)]
+    for n in int_list(args.pond):
+        out += [(f"pond {n}", f"pond patrol {n} s{s}", n, s, args.backend) for s in int_list(args.seeds)]
     return out
 
 

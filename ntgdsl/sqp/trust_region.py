@@ -112,8 +112,14 @@ class Sqp:
         """Initial l1 penalty weight [cost per unit length]."""
         self.feasibility_tolerance = s.feasibility_tolerance
         """Largest violation accepted as feasible."""
-        self.iterate: np.ndarray | None = None
-        """The variables after the last iteration of :meth:`solve` (None before its first one)."""
+        self._it: Iterate | None = None
+
+    @property
+    def iterate(self) -> np.ndarray | None:
+        """The variables after the last iteration of :meth:`solve` (None before its first one): a live view draws
+        their paths."""
+        it = self._it
+        return None if it is None or not it.history else it.v
 
     @property
     def bound_rows(self) -> np.ndarray:
@@ -169,6 +175,7 @@ class Sqp:
             self.first_radius or self.trust_radius,
             on_iteration,
         )
+        self._it = it
         self.timing = 1.0
         # no projection of the start onto the linear rows first: the first QP's hard rows put it there, at the
         # best point of its box instead of the nearest one (unicycle_patrol: 27 -> 13 iterations, same optimum;
@@ -200,21 +207,6 @@ class Sqp:
         except KeyboardInterrupt:  # Ctrl-C (or SIGTERM, which the CLI raises as one): hand up what was done
             raise Interrupted(self._finish(it, Status.INTERRUPTED, f"interrupted after {k} SQP iterations")) from None
         return self._finish(it, it.status, it.message)
-
-    def _record(
-        self,
-        it: Iterate,
-        k: int,
-        qp: QP,
-        res: QPResult,
-        build_time: float,
-        trial: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
-        accepted: bool = False,
-        stopped: bool = False,
-    ) -> None:
-        """Record iteration k (:meth:`ntgdsl.sqp.iterate.Iterate.record_qp`)."""
-        self.iterate = it.v  # the variables after this iteration (a live view draws their paths)
-        it.record_qp(k, self.max_violation(it.vals), qp.m, res, build_time, trial, accepted, stopped)
 
     def _evaluate(self, it: Iterate) -> None:
         """The merit, cost, violation and values at the iterate's point."""
@@ -255,7 +247,7 @@ class Sqp:
     def _qp_failed(self, it: Iterate, k: int, res: QPResult, qp: QP, tb: float) -> SqpResult | None:
         """An unusable QP: record it, and mend the iterate or the radius (a result after three in a row)."""
         it.fails += 1
-        self._record(it, k, qp, res, tb)
+        it.record_qp(k, self.max_violation(it.vals), qp.m, res, tb)
         if it.fails >= 3:
             return self._finish(
                 it, Status.BACKEND_ERROR, f"QP backend returned '{res.status.value}' three times in a row"
@@ -300,7 +292,7 @@ class Sqp:
         ):
             # the QP finds nothing worth a step at a feasible iterate: v is the solution (the trial's merit
             # would only say so again; a warm re-solve with nothing changed saves one of its two evaluations)
-            self._record(it, k, qp, res, tb, (step, predicted, 0.0, 0.0), stopped=True)
+            it.record_qp(k, self.max_violation(it.vals), qp.m, res, tb, (step, predicted, 0.0, 0.0), stopped=True)
             it.status, it.done = Status.CONVERGED, True
             return
         trial = self._trial(it, d, predicted, res, x_scaled)
@@ -316,7 +308,8 @@ class Sqp:
             trial = self._backtrack(it, trial, qp, rows, g)
         taken = float(np.max(np.abs(trial.d) / self.model.scale)) if n else 0.0
         accepted = self._take(it, trial, taken)
-        self._record(it, k, qp, trial.res, tb, (taken, trial.predicted, trial.actual, trial.ratio), accepted)
+        outcome = (taken, trial.predicted, trial.actual, trial.ratio)
+        it.record_qp(k, self.max_violation(it.vals), qp.m, trial.res, tb, outcome, accepted)
         log.debug(
             "it %2d J=%.6g viol=%.2e mu=%.0e Δ=%.3g step=%.3g pred=%.3e act=%.3e ρ=%.2f %s",
             k,
