@@ -173,6 +173,18 @@ class Projection:
             return v2
         return v
 
+    def final(
+        self, v: np.ndarray, converged: bool, tol: float, polish_above: float
+    ) -> tuple[np.ndarray, float, list[str]]:
+        """The plan an SQP returns at its last iterate v: polished if it ``converged`` but misses its rows by more
+        than ``polish_above`` times ``tol``; with its largest violation and the descriptions of its worst rows."""
+        vals = self.merit.values(v, 0.0)  # the rows near active: the polish's and the report's (usually cached)
+        if converged and max(Merit.max_violation(vals), self.problem.linear_violation(v)) > polish_above * tol:
+            v = self.polish(v, vals)
+            vals = self.merit.values(v, 0.0)
+        worst = self.merit.worst_rows(v, vals, tol)
+        return v, max([w[0] for w in worst] + [0.0, self.problem.linear_violation(v)]), [w[1] for w in worst]
+
     def second_order_step(
         self, qp: QP, rows: Rows, v: np.ndarray, d: np.ndarray, x0: np.ndarray | None
     ) -> tuple[np.ndarray, QPResult, np.ndarray | None] | None:

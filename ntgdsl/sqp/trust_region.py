@@ -15,8 +15,8 @@ early steps cannot collide robots whose crossing times they moved, and the end g
 When a step would be rejected, a second-order correction re-solves the same QP with the constraint values taken
 at the trial point (Nocedal & Wright, sec. 18.3), which keeps steps on curved constraints (velocity continuity,
 turn rate) instead of shrinking the trust region; a step still rejected is tried at half its length (one merit
-evaluation, as a line search would) before the radius shrinks. Ctrl-C raises :class:`~ntgdsl.errors.Interrupted`
-(last iterate).
+evaluation, as a line search would), then corrected again from the last correction, before the radius shrinks.
+Ctrl-C raises :class:`~ntgdsl.errors.Interrupted` (last iterate).
 
 Step acceptance by the ratio of actual to predicted decrease of the merit ``phi(v) = J(v) + mu * sum max(0,
 c_i(v))`` (all rows, not only screened ones); trust radius and penalty updates follow TrajOpt (Schulman et al.
@@ -71,6 +71,11 @@ class Sqp:
     """Largest trust radius, as a multiple of the initial one: it binds only where good steps keep using their whole
     box, far from the optimum (the paper mission drawn 100 times larger, same weights: 22 SQP iterations at 4, 11 at
     64; no scale-benchmark instance reached either)."""
+    soc_passes = 5
+    """Second-order corrections tried on a step that would be rejected, each from the last (:meth:`_corrected`), the
+    half step (:attr:`backtrack`) after the first: one leaves the error of a bilinear row (a unicycle's turn rate) at
+    the step it corrected, not at its own; repeated, they converge onto the curved rows (pond patrols of three
+    unicycles: 68, 54, 55 -> 14 SQP iterations, the same optima)."""
     backtrack = 0.5
     """The fraction of a step that would be rejected tried before the radius shrinks (:meth:`_backtrack`)."""
     stall_steps = 3
@@ -132,14 +137,11 @@ class Sqp:
         """The QP of one iteration at v, and the kind of each of its rows (no solver involved)."""
         mu = self.penalty if penalty is None else penalty
         radius = self.trust_radius if trust_radius is None else trust_radius
-        rows = self.model.rows(v, self.violation_terms(v), radius, self.timing)
+        rows = self.model.rows(v, self.merit_of.values(v), radius, self.timing)
         qp, _, _ = self.model.assemble(v, mu, radius, rows)
         return qp, self.model.kinds(rows)
 
     # --------------------------------------------------------------- evaluation
-    def violation_terms(self, v: np.ndarray, radius: float | None = None) -> Values:
-        """(ids, values) of every nonlinear row of every block (:meth:`ntgdsl.sqp.merit.Merit.values`)."""
-        return self.merit_of.values(v, radius)
 
     def merit(self, v: np.ndarray, mu: float, radius: float | None = None) -> tuple[float, float, float, Values]:
         """(merit, cost, l1 violation, per-block values) at v (:class:`ntgdsl.sqp.merit.Merit`)."""
@@ -299,13 +301,17 @@ class Sqp:
         # rows violated at the trial but not in this QP: watch them from now on; they call for the QP again only
         # if d breaks their model (else that QP has the same solution: 8 crossing robots, 28 -> 25 iterations)
         trial.new_rows = self.model.grow_sticky(it.v, rows, trial.vals, d)
-        if trial.ratio <= self.eta_accept and not trial.new_rows and len(rows.c) and predicted > 0:
-            # second-order correction (Nocedal & Wright 18.3): the same QP with the constraint values
-            # at the trial point, which pulls the step back onto curved constraints; only for a step
-            # that would be rejected (on an acceptable one it cost a QP and saved no iteration)
-            trial = self._second_order_correction(it, trial, qp, rows, predicted)
+        # second-order corrections (Nocedal & Wright 18.3): the same QP with the constraint values at the trial point,
+        # which pulls the step back onto curved constraints; only for a step that would be rejected (on an acceptable
+        # one it cost a QP and saved no iteration). One, then the half step (a merit evaluation), then the others.
+        correct = trial.ratio <= self.eta_accept and not trial.new_rows and len(rows.c) > 0 and predicted > 0
+        last = trial
+        if correct:
+            trial, last = self._corrected(it, trial, last, qp, rows, predicted, 1)
         if not self._acceptable(trial) and not it.polishing:
             trial = self._backtrack(it, trial, qp, rows, g)
+        if correct and not self._acceptable(trial):
+            trial, _ = self._corrected(it, trial, last, qp, rows, predicted, self.soc_passes - 1)
         taken = float(np.max(np.abs(trial.d) / self.model.scale)) if n else 0.0
         accepted = self._take(it, trial, taken)
         outcome = (taken, trial.predicted, trial.actual, trial.ratio)
@@ -337,20 +343,28 @@ class Sqp:
         ratio = actual / predicted if predicted > 0 else (1.0 if actual >= 0 else -1.0)
         return Trial(d, v_try, phi_t, J_t, V_t, vals_t, actual, ratio, predicted, res, x_scaled)
 
-    def _second_order_correction(self, it: Iterate, trial: Trial, qp: QP, rows: Rows, predicted: float) -> Trial:
-        """The trial of the corrected step if it does better than ``trial`` and meets no unseen row, else ``trial``."""
-        soc = self.projection.second_order_step(qp, rows, it.v, trial.d, it.x_prev)
-        if soc is None:
-            return trial
-        d2, res2, x2_scaled = soc
-        it.qp_t += res2.solve_time
-        it.build_t += res2.setup_time
-        it.qp_iters += res2.iterations
-        better = self._trial(it, d2, predicted, res2, x2_scaled)
-        if better.ratio > trial.ratio and not self.model.grow_sticky(it.v, rows, better.vals):
-            better.new_rows = trial.new_rows
-            return better
-        return trial
+    def _corrected(
+        self, it: Iterate, best: Trial, last: Trial, qp: QP, rows: Rows, predicted: float, passes: int
+    ) -> tuple[Trial, Trial]:
+        """Up to ``passes`` second-order corrections, each with the rows' values at the ``last`` corrected trial:
+        (the best trial, ``best`` or a corrected one that does better and meets no unseen row; the last one)."""
+        for _ in range(passes):
+            if self._acceptable(best):
+                break
+            soc = self.projection.second_order_step(qp, rows, it.v, last.d, it.x_prev)
+            if soc is None:
+                break
+            d2, res2, x2_scaled = soc
+            it.qp_t += res2.solve_time
+            it.build_t += res2.setup_time
+            it.qp_iters += res2.iterations
+            last = self._trial(it, d2, predicted, res2, x2_scaled)
+            if last.ratio > best.ratio:
+                if self.model.grow_sticky(it.v, rows, last.vals):
+                    break
+                last.new_rows = best.new_rows
+                best = last
+        return best, last
 
     def _acceptable(self, trial: Trial) -> bool:
         """Whether a trial's merit fell, by enough of what its model predicted."""
@@ -458,15 +472,8 @@ class Sqp:
 
     def _finish(self, it: Iterate, status: Status, message: str = "") -> SqpResult:
         """The result at the iterate: polished if converged but not exactly on its rows, its violations named."""
-        v = it.v
-        vals = self.violation_terms(v, 0.0)  # the rows near active: the polish's and the report's (usually cached)
-        worst_now = max(self.max_violation(vals), self.problem.linear_violation(v))
-        if status is Status.CONVERGED and worst_now > self.polish_above * self.feasibility_tolerance:
-            v = self.projection.polish(v, vals)
-            vals = self.violation_terms(v, 0.0)
         tol = self.feasibility_tolerance
-        worst = self.merit_of.worst_rows(v, vals, tol)
-        viol = max([w[0] for w in worst] + [0.0, self.problem.linear_violation(v)])
+        v, viol, violations = self.projection.final(it.v, status is Status.CONVERGED, tol, self.polish_above)
         if status is Status.CONVERGED and viol > tol:
             status = Status.INFEASIBLE
         backend = self.backend
@@ -477,7 +484,7 @@ class Sqp:
             self.problem.cost(v),
             viol,
             it.history,
-            [w[1] for w in worst],
+            violations,
             backend.label,
             time.perf_counter() - it.t_start,
             it.build_t,

@@ -64,7 +64,7 @@ def test_the_qp_matrix_holds_the_kept_linear_rows_then_the_linearized_ones(path:
     tr = ntgdsl.transcribe(ntgdsl.load_mission(path))
     sqp = Sqp(tr, make_backend("piqp"))
     v = sqp.project(initial_guess(tr))
-    rows = sqp.model.rows(v, sqp.violation_terms(v), 20.0)
+    rows = sqp.model.rows(v, sqp.merit_of.values(v), 20.0)
     qp, _, _ = sqp.model.assemble(v, 100.0, 20.0, rows)
     n, m_lin, kept = tr.layout.n, len(sqp.model.kept_linear), sqp.model.kept_linear
     assert len(rows.c) > 0 and m_lin > 0 and qp.A.has_sorted_indices
@@ -211,7 +211,7 @@ def test_rows_violated_at_a_trial_enter_thinned(paper_transcription) -> None:
     tr = paper_transcription
     sqp = Sqp(tr, make_backend("piqp"))
     v = sqp.project(initial_guess(tr))
-    vals = sqp.violation_terms(v)
+    vals = sqp.merit_of.values(v)
     ti = next(i for i, t in enumerate(tr.terms) if isinstance(t, SeparationTerm))
     ids, c = vals[ti]
     pairs, counts = np.unique(ids // 10_000_000, return_counts=True)
@@ -248,7 +248,7 @@ def test_rows_a_step_keeps_do_not_call_for_the_qp_again(paper_transcription) -> 
 
     def setup():
         sqp = Sqp(tr, make_backend("piqp"))
-        vals = sqp.violation_terms(v)
+        vals = sqp.merit_of.values(v)
         rows = sqp.model.rows(v, vals, 5.0)
         ids, c = vals[ti]
         present = next(sel for t, sel in rows.parts if t is term)
