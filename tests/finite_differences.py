@@ -36,11 +36,12 @@ def fd_jacobian(
     return np.stack(cols, axis=1)
 
 
-def term_fd(term: Any, v: np.ndarray, ids: np.ndarray, h: float = H) -> np.ndarray:
-    """Central differences of ``term.values`` for the rows ``ids`` (matched by id; grids may change length)."""
+def term_fd(term: Any, v: np.ndarray, ids: np.ndarray, h: float = H, values: Any = None) -> np.ndarray:
+    """Central differences of ``term.values`` (or of ``values(x)``, another such (ids, values) function) for the
+    rows ``ids`` (matched by id; grids may change length)."""
 
     def at(x: np.ndarray) -> np.ndarray:
-        rid, val = term.values(x)
+        rid, val = term.values(x) if values is None else values(x)
         pos = {int(i): k for k, i in enumerate(rid)}
         sel = [pos.get(int(i)) for i in ids]
         assert all(s is not None for s in sel), "a row disappeared under a tiny perturbation"

@@ -283,18 +283,20 @@ def _conflicts(tr: Discretization, pos: np.ndarray, seg_at: np.ndarray, need: fl
     """Jammed transit segments (see :func:`keep_right`; fellow members of a formation do not count), each with the
     sample index of its robot's closest approach and the distance [m] there."""
     names = [r.name for r in tr.mission.robots]
-    d = np.linalg.norm(pos[:, None, :, :] - pos[None, :, :, :], axis=-1)  # (R, R, K)
     # only robots that come at each other (headings more than 90 degrees apart): passing on the right
     # mends those; robots crossing at an angle or following each other are the timing's to part
     vel = np.gradient(pos, axis=1)
     u = vel / np.maximum(np.linalg.norm(vel, axis=-1, keepdims=True), 1e-12)
-    d[np.einsum("ikc,jkc->ijk", u, u) >= 0.0] = np.inf
-    d[np.arange(len(names)), np.arange(len(names))] = np.inf
+    apart = np.eye(len(names), dtype=bool)  # pairs that never count: a robot and itself, a formation's members
     for f in tr.mission.formations:
         members = [names.index(r) for r in f.robots]
-        d[np.ix_(members, members)] = np.inf
-    gap = d.min(axis=1)  # (R, K): distance to the nearest other robot
-    crowd = (d < need).sum(axis=1)  # (R, K): robots that near
+        apart[np.ix_(members, members)] = True
+    gap = np.full(pos.shape[:2], np.inf)  # (R, K): distance to the nearest other robot
+    crowd = np.zeros(pos.shape[:2], dtype=int)  # (R, K): robots that near
+    for i in range(len(names)):  # one robot at a time: (R, K) at once, not (R, R, K) (1.4 GB for 256 robots)
+        d = np.linalg.norm(pos[i][None] - pos, axis=-1)
+        d[(np.einsum("kc,jkc->jk", u[i], u) >= 0.0) | apart[i][:, None]] = np.inf
+        gap[i], crowd[i] = d.min(axis=0), (d < need).sum(axis=0)
     gap = np.where(crowd >= JAM, gap, np.inf)
     out: dict[int, tuple[int, float]] = {}
     segs = tr.timeline.segments

@@ -138,7 +138,15 @@ def test_term_jacobian(name, kind, seed):
 
         v = Sqp(tr, make_backend("piqp")).project(v)
         v[tr.layout.T_slice] *= np.random.default_rng(seed).uniform(1.001, 1.003, tr.layout.n_segments)
-    ids, vals = term.values(v)
+    every = None
+    if kind in ("separation", "communication_range"):
+        # every row, however far from active (values() leaves out those it knows to be below -far)
+        rows = term._all_ids(v, np.inf)
+
+        def every(x):
+            return rows, term._value(term._geometry(x, rows))
+
+    ids, vals = term.values(v) if every is None else every(v)
     assert len(ids) > 0
     assert np.all(np.diff(ids) > 0)  # the Term contract: strictly increasing row ids
     lin = term.linearize(v, ids, box(tr, 1.0, 1.0, 0.0))
@@ -151,7 +159,7 @@ def test_term_jacobian(name, kind, seed):
         J, ids = J[sel], ids[sel]
         lin_sub = term.linearize(v, ids, box(tr, 1.0, 1.0, 0.0))
         close(dense_first(lin_sub, tr.layout.n), J, 1e-12)  # a subset linearizes the same
-    J_fd = term_fd(term, v, ids)
+    J_fd = term_fd(term, v, ids, values=every)
     close(J, J_fd)
     # the durations really enter (sample times move with the durations, and so does the margin)
     if kind in ("separation", "communication_range"):
@@ -197,15 +205,14 @@ def test_separation_model_bounds_every_row_over_any_feasible_step(name, seed):
     term = _terms(tr, "separation")
     v, w = _feasible_pair(tr, seed)
     d = w - v
-    ids, _ = term.values(v)
-    ids_w, c_w = term.values(w)
-    common = np.intersect1d(ids, ids_w)
+    # every row at both points, however far from active (values() leaves out those below -far)
+    common = np.intersect1d(term._all_ids(v, np.inf), term._all_ids(w, np.inf))
     lin = term.linearize(v, common, box(tr, np.inf, np.inf, 1.0))
     J = np.zeros((len(lin.owner), tr.layout.n))
     np.add.at(J, (lin.row, lin.col), lin.val)
     model = np.full(len(common), -np.inf)
     np.maximum.at(model, lin.owner, lin.row_values + J @ d)
-    true = c_w[np.searchsorted(ids_w, common)]
+    true = term._value(term._geometry(w, common))
     assert np.all(model >= true - 1e-9), float(np.max(true - model))
     # and the bound is not vacuous: somewhere the step brings two robots within a few metres of the model
     assert np.min(model - true) < 5.0

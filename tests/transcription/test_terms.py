@@ -265,3 +265,25 @@ def test_no_message_speaks_of_spline_internals(name) -> None:
             msg = term.describe(v, int(ids[i]), float(c[i]))
             assert not re.search(r"knot interval|Bernstein|control point \d", msg), msg
             assert re.search(r"at t = \d+\.\d\d s", msg), msg
+
+
+@pytest.mark.parametrize("chunk", [7, 1000])
+def test_separation_values_leave_out_exactly_the_rows_below_far_in_chunks_of_any_size(chunk) -> None:
+    """At a swap's first guess (every robot crossing the centre) and a point near it, ``values`` holds every row
+    above ``-far`` with the value its own geometry gives, whatever the chunk its geometry is computed in, and no
+    row below ``-far`` (the Term contract allows leaving those out: no merit, never screened into a QP)."""
+    from ntgdsl.mission import scenarios
+
+    tr = transcribe(scenarios.swap(6))
+    term = next(b for b in tr.blocks if b.kind == "separation")
+    v = initial_guess(tr)
+    rng = np.random.default_rng(chunk)
+    for x in (v, v + np.where(np.arange(len(v)) < tr.layout.T_slice.start, rng.normal(0.0, 2.0, len(v)), 0.0)):
+        every = term._all_ids(x, np.inf)
+        value = term._value(term._geometry(x, every))
+        term._cache, term.chunk = None, chunk
+        ids, c = term.values(x)
+        want = value > -term.far
+        assert want.sum() < len(every)  # the instance has far rows to leave out
+        assert np.array_equal(ids, every[want])
+        np.testing.assert_allclose(c, value[want], rtol=0, atol=1e-12)

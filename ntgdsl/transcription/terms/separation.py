@@ -45,6 +45,8 @@ class SeparationTerm(Term):
     dense_pairs = 6.0
     """Pairs per robot with rows in one QP above which it is dense (each coupled pair joins two robots' KKT blocks;
     32 robots crossing the centre: 386 pairs, a factorization 30x the uncoupled one's)."""
+    chunk = 20_000
+    """Rows whose geometry is computed at once (:meth:`_near_rows`): bounds the memory of the broad phase's rows."""
     couple_within = 2.0
     """In a dense QP, rows further from active than this [m for 100 m legs] are split robot by robot
     (:func:`~ntgdsl.transcription.terms.pair_rows.pair_rows`)."""
@@ -76,7 +78,7 @@ class SeparationTerm(Term):
         self._dmap = tr.basis.derivative_control_map(1).toarray()  # coefficients -> the velocity's, in tau
         self.far = self.screen_distance(np.inf) * 1.1
         """Rows below minus this [m] are left out of :meth:`values` (never violated, never screened in)."""
-        self._cache: list[tuple[np.ndarray, float, np.ndarray, dict[str, np.ndarray]]] | None = None
+        self._cache: list[tuple[np.ndarray, float, np.ndarray, np.ndarray]] | None = None
 
     def screen_distance(self, radius: float) -> float:
         """2 m, widened by a quarter of the radius up to 10 m more (for 100 m legs; they scale with the
@@ -108,31 +110,41 @@ class SeparationTerm(Term):
         return (self._mcoef[idx] * np.where(mseg >= 0, T[np.maximum(mseg, 0)], 0.0)).sum(axis=1) + self._mconst[idx]
 
     def _all_ids(self, v: np.ndarray, far: float) -> np.ndarray:
-        """Ids of every row not known to be below -far [m] (the broad phase, :meth:`_near`)."""
+        """Ids of every row not known to be below -far [m] (the broad phase, :meth:`_near`), :attr:`chunk` rows of
+        the near pairs at a time."""
         T = v[self.tr.layout.T_slice]
         H = self._horizons(T)
         counts = self._row_counts(H)
         near, dc = self._near(v, T, H, far)
-        pairs = np.arange(len(self.pairs)) if near is None else np.flatnonzero(near.any(axis=1))
-        counts = counts[pairs]
-        pair = np.repeat(pairs, counts)
-        first = np.cumsum(counts) - counts
-        k = np.arange(counts.sum()) - np.repeat(first, counts)
         if near is None:
-            return pair * PAIR_STRIDE + k
+            pair = np.repeat(np.arange(len(self.pairs)), counts)
+            return pair * PAIR_STRIDE + np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+        pairs = np.flatnonzero(near.any(axis=1))
         # each row's time: a fixed sample of p (every robot's samples timed once), or p's end plus a parked offset
         seg_start = self._segment_starts(T)
-        last = near.shape[1] - 1
-        cell_s = np.clip(((seg_start[self._seg] + self._tau * T[self._seg]) / dc).astype(int), 0, last)
+        cell_s = np.clip(((seg_start[self._seg] + self._tau * T[self._seg]) / dc).astype(int), 0, near.shape[1] - 1)
+        group = np.cumsum(counts[pairs]) // self.chunk
+        out = [self._near_ids(pairs[group == g], counts, near, dc, H, cell_s) for g in np.unique(group)]
+        return np.concatenate(out) if out else np.zeros(0, int)
+
+    def _near_ids(
+        self, pairs: np.ndarray, counts: np.ndarray, near: np.ndarray, dc: float, H: np.ndarray, cell_s: np.ndarray
+    ) -> np.ndarray:
+        """The rows of ``pairs`` in a near cell of theirs (:meth:`_all_ids`): ``counts`` rows per pair, ``near``
+        (pairs, cells of dc [s]), horizons H [s], the cell of every robot's sample ``cell_s``."""
+        counts = counts[pairs]
+        pair = np.repeat(pairs, counts)
+        k = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
         p = self._p[pair]
         KA = self._KA[pair]
         fixed = k < KA
         t_parked = H[p] + parked_offsets(np.maximum(k - KA + 1, 0), self.dt)
         cell = np.where(
-            fixed, cell_s[self._offs[p] + np.minimum(k, KA - 1)], np.clip((t_parked / dc).astype(int), 0, last)
+            fixed,
+            cell_s[self._offs[p] + np.minimum(k, KA - 1)],
+            np.clip((t_parked / dc).astype(int), 0, near.shape[1] - 1),
         )
-        keep = near[pair, cell]
-        return (pair * PAIR_STRIDE + k)[keep]
+        return (pair * PAIR_STRIDE + k)[near[pair, cell]]
 
     def _near(self, v: np.ndarray, T: np.ndarray, H: np.ndarray, far: float) -> tuple[np.ndarray | None, float]:
         """Broad phase: per pair and coarse time cell of length dc [s], whether a row there may be above
@@ -215,17 +227,30 @@ class SeparationTerm(Term):
             vpq=vpq,
         )
 
-    def _at(self, v: np.ndarray, far: float | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    def _at(self, v: np.ndarray, far: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Ids of the rows not known to be below -far [m] (None: any the cache has at v, else :attr:`far`), and their
-        geometry; the last two calls' are kept (the iterate's outlives a trial's: a rejected step ends at it)."""
+        values; the last two calls' are kept (the iterate's outlives a trial's: a rejected step ends at it)."""
         for c in self._cache or ():
             if np.array_equal(c[0], v) and (far is None or c[1] >= min(far, self.far)):
                 return c[2], c[3]
         far = self.far if far is None else min(far, self.far)
-        ids = self._all_ids(v, far)
-        geo = self._geometry(v, ids)
-        self._cache = [(v.copy(), far, ids, geo), *(self._cache or [])[:1]]
-        return ids, geo
+        ids, values = self._near_rows(v, self._all_ids(v, far), far)
+        self._cache = [(v.copy(), far, ids, values), *(self._cache or [])[:1]]
+        return ids, values
+
+    def _near_rows(self, v: np.ndarray, ids: np.ndarray, far: float) -> tuple[np.ndarray, np.ndarray]:
+        """Of the broad phase's rows ``ids``, those above -far [m] at v and their values, the geometry computed
+        :attr:`chunk` rows at a time and not kept (a QP's rows get theirs anew): the broad phase keeps every row of
+        a coarse cell that may come near, which for robots that all cross one point is most rows of most pairs (a
+        128-robot swap held 2.6 GB of geometry at once, nearly all of it for rows far from active)."""
+        kept_ids, kept = [np.zeros(0, int)], [np.zeros(0)]
+        for start in range(0, len(ids), self.chunk):
+            part = ids[start : start + self.chunk]
+            value = self._value(self._geometry(v, part))
+            near = value > -far
+            kept_ids.append(part[near])
+            kept.append(value[near])
+        return np.concatenate(kept_ids), np.concatenate(kept)
 
     def _value(self, geo: dict[str, np.ndarray]) -> np.ndarray:
         dist = np.hypot(geo["d"][:, 0], geo["d"][:, 1])
@@ -245,8 +270,7 @@ class SeparationTerm(Term):
     def values_within(self, v: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:
         if not self.pairs:
             return np.zeros(0, int), np.zeros(0)
-        ids, geo = self._at(v, within)
-        return ids, self._value(geo)
+        return self._at(v, within)
 
     def weights(self, v: np.ndarray, ids: np.ndarray) -> np.ndarray:
         """1, except the last parked row of a pair: the fraction of its gap it covers (0 past it), so the
@@ -300,7 +324,7 @@ class SeparationTerm(Term):
         n = len(ids)
         if not n:
             return Linearization(ids, np.zeros(0), np.zeros(0, int), np.zeros(0, int), np.zeros(0))
-        geo = self._geometry_of(v, ids)
+        geo = self._geometry(v, ids)
         d = geo["d"]
         dist = np.hypot(d[:, 0], d[:, 1])
         nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
@@ -315,15 +339,6 @@ class SeparationTerm(Term):
         split = self._split_rows(ids, value, box)
         share = self._shares(base, n, split, box)
         return pair_rows(ids, value, base, clocks, s_plus, s_minus, has_B, split, share, s_minus * idle)
-
-    def _geometry_of(self, v: np.ndarray, ids: np.ndarray) -> dict[str, np.ndarray]:
-        """The geometry of rows ``ids`` at v: from the screened table where it has them all."""
-        all_ids, geo_all = self._at(v)
-        pos = np.searchsorted(all_ids, ids)
-        found = (pos < len(all_ids)) & (all_ids[np.minimum(pos, len(all_ids) - 1)] == ids)
-        if found.all():
-            return {key: val[pos] for key, val in geo_all.items()}
-        return self._geometry(v, ids)  # rows past the current horizon (the SOC asks for them at a trial point)
 
     def _coefficient_entries(
         self, geo: dict[str, np.ndarray], nrm: np.ndarray
