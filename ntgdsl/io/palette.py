@@ -70,3 +70,34 @@ def robot_colors(names: Sequence[str]) -> dict[str, str]:
         red, green, blue = colorsys.hsv_to_rgb(hue / 360.0, 0.85, value)
         out[r] = f"#{round(red * 255):02x}{round(green * 255):02x}{round(blue * 255):02x}"
     return out
+
+
+LABEL_LUMINANCE = 0.6
+"""Least viewer luminance (:func:`viewer_luminance`) of a label's text: above the viewers' 0.5, with a margin."""
+
+
+def _rgb(color: str) -> tuple[float, float, float]:
+    h = color.lstrip("#")
+    return int(h[0:2], 16) / 255, int(h[2:4], 16) / 255, int(h[4:6], 16) / 255
+
+
+def viewer_luminance(color: str) -> float:
+    """The luminance by which Foxglove and Lichtblick choose a text's box: ``hypot(0.5468 r, 0.7662 g, 0.3376 b)``
+    of its sRGB components in [0, 1]; a text below 0.5 is drawn on a white box, any other on a black one."""
+    r, g, b = _rgb(color)
+    return math.hypot(0.5468 * r, 0.7662 * g, 0.3376 * b)
+
+
+def label_color(color: str) -> str:
+    """``color`` mixed with as little white as brings its viewer luminance to :data:`LABEL_LUMINANCE`, as
+    ``#rrggbb``: every label of the map then sits on a black box in its robot's hue (a dark robot colour got a white
+    box, the others a black one)."""
+    rgb = _rgb(color)
+    lo, hi = 0.0, 1.0
+    if viewer_luminance(color) >= LABEL_LUMINANCE:
+        return color
+    for _ in range(30):  # bisection on the share of white; luminance rises with it
+        mid = (lo + hi) / 2
+        mixed = "#" + "".join(f"{round((c + mid * (1 - c)) * 255):02x}" for c in rgb)
+        lo, hi = (lo, mid) if viewer_luminance(mixed) >= LABEL_LUMINANCE else (mid, hi)
+    return "#" + "".join(f"{round((c + hi * (1 - c)) * 255):02x}" for c in rgb)

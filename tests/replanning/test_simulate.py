@@ -302,16 +302,23 @@ def test_every_message_validates_against_its_schema(simulated):
 
 @pytest.mark.slow
 def test_plot_and_layout_of_a_simulation_log(simulated, tmp_path):
-    """`ntg plot` draws a simulation log (executed over first plan, zones with times); its layout plots re-solves."""
+    """`ntg plot` draws a simulation log (executed over first plan, zones with times); its layout plots the
+    re-solves' iterations and their solve times [s] in panels of their own (quantities of different units never share
+    an axis), both panels in the layout's tree."""
     log, _, _ = simulated
     res = runner.invoke(app, ["plot", str(log), "-o", str(tmp_path / "sim.png")])
     assert res.exit_code == 0, res.output
     assert (tmp_path / "sim.png").stat().st_size > 10_000
     layout = log_layout(log)
-    assert [p["value"] for p in layout["configById"]["Plot!ntg-cost"]["paths"]] == [
-        "/replan.iterations",
-        "/replan.solve_time",
-    ]
+    cfg = layout["configById"]
+    assert [p["value"] for p in cfg["Plot!ntg-cost"]["paths"]] == ["/replan.iterations"]
+    assert [p["value"] for p in cfg["Plot!ntg-replan-time"]["paths"]] == ["/replan.solve_time"]
+    assert "[s]" in cfg["Plot!ntg-replan-time"]["title"]
+
+    def panels(node):
+        return {node} if isinstance(node, str) else panels(node["first"]) | panels(node["second"])
+
+    assert panels(layout["layout"]) == set(cfg)
 
 
 @pytest.mark.slow

@@ -10,6 +10,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ntgdsl.io.mcap_.labels import fit_view, scene_discs
+from ntgdsl.io.palette import robot_colors
 from ntgdsl.mission import Mission
 
 LAYOUT_FILE = Path(__file__).resolve().parent.parent / "data" / "foxglove_layout.json"
@@ -17,7 +19,10 @@ LAYOUT_FILE = Path(__file__).resolve().parent.parent / "data" / "foxglove_layout
 
 
 def foxglove_layout(
-    mission: Mission | None = None, robots: Sequence[str] | None = None, points: Iterable[tuple[float, float]] = ()
+    mission: Mission | None = None,
+    robots: Sequence[str] | None = None,
+    points: Iterable[tuple[float, float]] = (),
+    scene: Iterable[dict[str, Any]] = (),
 ) -> dict[str, Any]:
     """The Foxglove / Lichtblick layout of ntg logs, as a JSON object.
 
@@ -31,33 +36,51 @@ def foxglove_layout(
     Without arguments, the shipped file, set up for the paper mission (uav1–uav3 around
     (150, 150) m). Given a mission, or robot names and points [m], the speed plot lists
     those robots (``robots`` first, else the mission's) and the camera and grid frame the
-    mission's targets, zones and starts together with ``points`` (e.g. the planned paths).
+    mission's targets, zones and starts together with ``points`` [m] and the planned paths of a ``/scene``'s
+    ``scene`` entities (:func:`~ntgdsl.io.mcap_.labels.scene_discs`: the same view the scene's labels are placed at).
     """
     layout = json.loads(LAYOUT_FILE.read_text(encoding="utf-8"))
-    pts = [(float(x), float(y), 0.0) for x, y in points]
-    if mission is not None:
-        pts += [(r.start[0], r.start[1], 0.0) for r in mission.robots]
-        pts += [(t.position[0], t.position[1], t.radius) for t in mission.targets]
-        pts += [(z.center[0], z.center[1], z.radius) for z in mission.zones]
+    pts = [(float(x), float(y), 0.0) for x, y in points] + scene_discs(mission, scene)
     names = list(robots) if robots is not None else [r.name for r in mission.robots] if mission is not None else None
     cfg = layout["configById"]
-    if pts:
-        xs = [p[0] - p[2] for p in pts] + [p[0] + p[2] for p in pts]
-        ys = [p[1] - p[2] for p in pts] + [p[1] + p[2] for p in pts]
-        cx, cy = (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
-        extent = max(max(xs) - min(xs), max(ys) - min(ys), 10.0) * 1.2
-        cfg["3D!ntg-map"]["cameraState"]["targetOffset"] = [cx, cy, 0]
-        cfg["3D!ntg-map"]["cameraState"]["distance"] = 1.5 * extent
+    view = fit_view(pts)
+    if view is not None:
+        cfg["3D!ntg-map"]["cameraState"]["targetOffset"] = [view.cx, view.cy, 0]
+        cfg["3D!ntg-map"]["cameraState"]["distance"] = view.distance
         grid = cfg["3D!ntg-map"]["layers"]["ntg-grid"]
-        step = 10.0 ** math.floor(math.log10(extent / 4))
-        grid["size"] = math.ceil(extent / step) * step
+        step = 10.0 ** math.floor(math.log10(view.extent / 4))
+        grid["size"] = math.ceil(view.extent / step) * step
         grid["divisions"] = int(round(grid["size"] / step))
         grid["label"] = f"Grid ({step:g} m)"
-        grid["position"] = [cx, cy, 0]
+        grid["position"] = [view.cx, view.cy, 0]
     if names is not None:
+        # the map's colours (the scene colours the mission's robots in its order)
+        colors = robot_colors([r.name for r in mission.robots] if mission is not None else names)
         template = cfg["Plot!ntg-speed"]["paths"][0]
-        cfg["Plot!ntg-speed"]["paths"] = [{**template, "value": f"/robots/{r}/state.speed", "label": r} for r in names]
+        cfg["Plot!ntg-speed"]["paths"] = [
+            {**template, "value": f"/robots/{r}/state.speed", "label": r, "color": colors.get(r, "#7f7f7f")}
+            for r in names
+        ]
+    for key, plot in cfg.items():
+        if key.startswith("Plot!"):
+            legend_beside(plot)
     return layout
+
+
+LEGEND_CHAR_PX = 8
+"""Width [px] of one character of a plot legend's entry (the legend's width follows the longest name)."""
+
+
+def legend_beside(plot: dict[str, Any]) -> None:
+    """Put a plot's legend in a column left of its plot, where it covers no data, as wide as its longest entry
+    (names only, no values; a long list scrolls); a plot of one series has none (its title names it)."""
+    longest = max((len(str(p.get("label", p["value"]))) for p in plot["paths"]), default=4)
+    plot.update(
+        showLegend=len(plot["paths"]) > 1,
+        legendDisplay="left" if len(plot["paths"]) > 1 else "none",
+        showPlotValuesInLegend=False,
+        sidebarDimension=min(40 + LEGEND_CHAR_PX * longest, 170),
+    )
 
 
 def log_layout(path: str | os.PathLike[str]) -> dict[str, Any]:
@@ -77,32 +100,38 @@ def log_layout(path: str | os.PathLike[str]) -> dict[str, Any]:
         mission = summary.mission(without_user_terms=True)
     except MissionError:  # the plan and the paths alone still fit the layout
         mission = None
-    scene = first_message(path, "/scene") or {}
-    pts = [
-        (p["x"], p["y"])
-        for e in scene.get("entities", [])
-        if str(e.get("id", "")).startswith("path/")
-        for line in e.get("lines", [])
-        for p in line.get("points", [])
-    ]
-    layout = foxglove_layout(mission, robots=[r["name"] for r in summary.plan.get("robots", [])], points=pts)
+    scene = (first_message(path, "/scene") or {}).get("entities", [])
+    layout = foxglove_layout(mission, robots=[r["name"] for r in summary.plan.get("robots", [])], scene=scene)
     if any(c.topic == "/replan" for c in summary.channels):
         replan_panel(layout)
     return layout
 
 
 def replan_panel(layout: dict[str, Any]) -> None:
-    """Turn a layout into a simulation log's (``ntg simulate``): the SQP cost plot, whose iterations are only
-    the first solve's, becomes a plot of the re-solves against mission time (one point per re-solve: its SQP
-    iterations and its wall time [s]), so the replan times line up with the speeds and the log."""
+    """Turn a layout into a simulation log's (``ntg simulate``): the SQP cost plot, whose iterations are only the
+    first solve's, becomes the re-solves' SQP iterations against mission time, and a plot of their wall time [s]
+    joins it (quantities of different units on different axes); one point per re-solve, so they line up with the
+    speeds and the log."""
     cfg = layout["configById"]
     plot = cfg["Plot!ntg-cost"]
     template = plot["paths"][0]
-    plot["title"] = "Re-solves: SQP iterations and solve time [s] at each replan"
-    plot["paths"] = [
-        {**template, "value": "/replan.iterations", "label": "SQP iterations"},
-        {**template, "value": "/replan.solve_time", "label": "solve time [s]"},
-    ]
+    plot["title"] = "Re-solve iterations"
+    plot["paths"] = [{**template, "value": "/replan.iterations", "label": "SQP iterations"}]
     plot["xAxisVal"] = "timestamp"
     plot.pop("xAxisPath", None)
     plot["isSynced"] = True
+    cfg["Plot!ntg-replan-time"] = {
+        **plot,
+        "title": "Re-solve time [s]",
+        "paths": [{**template, "value": "/replan.solve_time", "label": "time [s]"}],
+    }
+    cfg["Plot!ntg-violation"]["title"] = "SQP violation [m]"
+    for key in ("Plot!ntg-cost", "Plot!ntg-replan-time", "Plot!ntg-violation"):
+        legend_beside(cfg[key])
+    tree = layout["layout"]["second"]
+    tree["first"] = {
+        "direction": "row",
+        "first": "Plot!ntg-cost",
+        "second": {"direction": "row", "first": "Plot!ntg-replan-time", "second": "Plot!ntg-violation"},
+        "splitPercentage": 34,
+    }

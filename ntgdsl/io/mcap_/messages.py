@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ntgdsl.io.mcap_.labels import Placer, View, fit_view, fixed_box, robot_label_places, scene_discs
 from ntgdsl.io.mcap_.log_time import EPOCH_NS, ITERATION_STEP_NS, mission_time_ns, tick_times_ns, timestamp
-from ntgdsl.io.palette import TARGET_COLOR, ZONE_COLOR, robot_colors
+from ntgdsl.io.palette import TARGET_COLOR, ZONE_COLOR, label_color, robot_colors
 
 if TYPE_CHECKING:
     from ntgdsl.solution.solution import Solution
@@ -112,10 +114,13 @@ def iteration_message(i: int, it: Iteration) -> tuple[int, dict[str, Any]]:
     return ns, {"timestamp": timestamp(ns), "index": i, **dataclasses.asdict(it)}
 
 
-def scene_message(mission: Any, plan: Any, colors: dict[str, str], ns: int, since: float = 0.0) -> dict[str, Any]:
+def scene_message(
+    mission: Any, plan: Any, colors: dict[str, str], ns: int, since: float = 0.0, view: View | None = None
+) -> dict[str, Any]:
     """A full ``/scene`` message at log time ``ns`` [ns]: delete everything, then targets, zones, the plan's paths
-    from ``since`` [s], bases (after a seek, or on a live view, the scene of that time alone)."""
-    ents = scene_entities(mission, plan, colors, ns)
+    from ``since`` [s], bases (after a seek, or on a live view, the scene of that time alone); labels placed at
+    ``view`` (default the scene's own, :func:`scene_view`)."""
+    ents = scene_entities(mission, plan, colors, ns, view)
     if since > 0:
         paths = {e["id"]: e for e in path_entities(plan, colors, ns, since)}
         ents = [paths.get(e["id"], e) for e in ents]
@@ -141,11 +146,12 @@ def log_messages(solution: Solution, rate: float) -> tuple[list[Channel], list[M
     t0 = EPOCH_NS
     msgs: list[Message] = [(t0, ch["/plan"], {**plan, "timestamp": timestamp(t0)})]
     msgs += _solver_messages(solution, plan, ch)
-    msgs.append((t0, ch["/scene"], {"deletions": [], "entities": scene_entities(mission, solution, colors, t0)}))
+    scene = scene_entities(mission, solution, colors, t0)
+    msgs.append((t0, ch["/scene"], {"deletions": [], "entities": scene}))
     # ticks: states, transforms, robot markers
     ticks = tick_times_ns(float(plan["horizon"]), rate)
     t = (ticks - EPOCH_NS) / 1e9
-    msgs += tick_messages(ch, mission, colors, ticks, solution.sample(t))
+    msgs += tick_messages(ch, mission, colors, ticks, solution.sample(t), scene_view(mission, scene))
     msgs += _log_lines(plan, mission.source, ch["/log"])
     return channels, msgs
 
@@ -209,28 +215,64 @@ def _log_lines(plan: dict[str, Any], source: str, channel: int) -> list[Message]
     return msgs
 
 
-def target_entity(tg: Any, ns: int) -> dict[str, Any]:
-    """The ``/scene`` entity ``target/<name>`` of a target: a flat green disc of its radius, labelled."""
+def target_entity(tg: Any, ns: int, label: tuple[float, float] | None = None) -> dict[str, Any]:
+    """The ``/scene`` entity ``target/<name>`` of a target: a flat green disc of its radius, labelled (at ``label``
+    [m], default above the disc)."""
     x, y = tg.position
+    lx, ly = label if label is not None else (x, y + tg.radius + 2.0)
     return _entity(
         ns,
         f"target/{tg.name}",
         cylinders=[_disc(x, y, tg.radius, _rgba(TARGET_COLOR, 0.35))],
-        texts=[_text(x, y + tg.radius + 2.0, 1.0, tg.name, _rgba("#ffffff"))],
+        texts=[_text(lx, ly, 1.0, tg.name, _rgba("#ffffff"))],
         metadata=[{"key": "radius", "value": f"{tg.radius:g} m"}],
     )
 
 
 def zone_entity(z: Any, ns: int) -> dict[str, Any]:
-    """The ``/scene`` entity ``zone/<name>`` of a keep-out zone: a red cylinder of its radius, labelled."""
+    """The ``/scene`` entity ``zone/<name>`` of a keep-out zone: a red cylinder of its radius, labelled at its
+    centre."""
     x, y = z.center
     return _entity(
         ns,
         f"zone/{z.name}",
         cylinders=[_disc(x, y, z.radius, _rgba(ZONE_COLOR, 0.3), height=4.0)],
-        texts=[_text(x, y, 5.0, f"{z.name} (keep out)", _rgba("#ff9896"))],
+        texts=[_text(x, y, 5.0, zone_label(z), _rgba("#ff9896"))],
         metadata=[{"key": "radius", "value": f"{z.radius:g} m"}],
     )
+
+
+def zone_label(z: Any) -> str:
+    """The text of a zone's label."""
+    return f"{z.name} (keep out)"
+
+
+def scene_view(mission: Any, entities: Iterable[dict[str, Any]] = ()) -> View | None:
+    """The view the layout fits to a scene (:func:`ntgdsl.io.mcap_.labels.fit_view` of
+    :func:`~ntgdsl.io.mcap_.labels.scene_discs`): the mission's starts, targets and zones and the planned paths among
+    the scene's ``entities``."""
+    return fit_view(scene_discs(mission, entities))
+
+
+BASE_CLEARANCE = 3.0
+"""Half the base marker's width plus a metre [m]: a base's label keeps that far from it."""
+
+
+def static_labels(mission: Any, view: View) -> tuple[dict[str, tuple[float, float]], list[np.ndarray]]:
+    """Where the labels of targets (``target/<name>``) and bases (``base/<robot>``) go [m] at ``view``, none over a
+    zone's label (at its centre), a base's marker or another label placed before it; with every static label's box
+    and the bases' markers [m]."""
+    placer = Placer(view, [fixed_box(view, z.center[0], z.center[1], zone_label(z)) for z in mission.zones])
+    # the bases' markers (4 m cubes), which robots start on: no label over another robot's base
+    placer.boxes += [np.array([x - 2.0, y - 2.0, x + 2.0, y + 2.0]) for x, y in (rb.start for rb in mission.robots)]
+    where: dict[str, tuple[float, float]] = {}
+    for tg in mission.targets:
+        _, lx, ly = placer.place(tg.position[0], tg.position[1], tg.radius, tg.name)
+        where[f"target/{tg.name}"] = (lx, ly)
+    for rb in mission.robots:
+        _, lx, ly = placer.place(rb.start[0], rb.start[1], BASE_CLEARANCE, f"{rb.name} base", prefer=1)  # below
+        where[f"base/{rb.name}"] = (lx, ly)
+    return where, placer.boxes
 
 
 def path_entities(solution: Any, colors: dict[str, str], ns: int, since: float = 0.0) -> list[dict[str, Any]]:
@@ -271,42 +313,84 @@ def path_entities(solution: Any, colors: dict[str, str], ns: int, since: float =
     return ents
 
 
-def scene_entities(mission: Any, solution: Any, colors: dict[str, str], ns: int) -> list[dict[str, Any]]:
-    """The static ``/scene``: targets, keep-out zones, every robot's planned path and base."""
-    ents = [target_entity(tg, ns) for tg in mission.targets] + [zone_entity(z, ns) for z in mission.zones]
-    ents += path_entities(solution, colors, ns)
+def scene_entities(
+    mission: Any, solution: Any, colors: dict[str, str], ns: int, view: View | None = None
+) -> list[dict[str, Any]]:
+    """The static ``/scene``: targets, keep-out zones, every robot's planned path and base, labels placed so that
+    none covers another at ``view`` (default the layout's view of this scene; :func:`static_labels`)."""
+    paths = path_entities(solution, colors, ns)
+    view = view if view is not None else scene_view(mission, paths)
+    where = static_labels(mission, view)[0] if view is not None else {}
+    ents = [target_entity(tg, ns, where.get(f"target/{tg.name}")) for tg in mission.targets]
+    ents += [zone_entity(z, ns) for z in mission.zones] + paths
     for rb in mission.robots:
         c = colors[rb.name]
         sx, sy = rb.start
+        lx, ly = where.get(f"base/{rb.name}", (sx, sy - 6.0))
         ents.append(
             _entity(
                 ns,
                 f"base/{rb.name}",
                 cubes=[{"pose": _pose(sx, sy, 0.5), "size": {"x": 4.0, "y": 4.0, "z": 1.0}, "color": _rgba(c, 0.6)}],
-                texts=[_text(sx, sy - 6.0, 1.0, f"{rb.name} base", _rgba(c))],
+                texts=[_text(lx, ly, 1.0, f"{rb.name} base", _rgba(label_color(c)))],
             )
         )
     return ents
 
 
+def robot_marker(
+    ns: int,
+    robot: str,
+    xy: tuple[float, float],
+    color: str,
+    separation: float,
+    label: tuple[float, float],
+    segment: str,
+    speed: float,
+) -> dict[str, Any]:
+    """The ``/scene/robots`` entity ``robot/<name>`` at one tick: a sphere at ``xy`` [m], its separation disc, its
+    name at ``label`` [m], its segment and speed [m/s] as metadata."""
+    x, y = xy
+    cyl = [_disc(x, y, separation, _rgba(color, 0.2), height=0.5, z=0.5)] if separation > 0 else []
+    return _entity(
+        ns,
+        f"robot/{robot}",
+        spheres=[{"pose": _pose(x, y, 2.0), "size": {"x": 4.0, "y": 4.0, "z": 4.0}, "color": _rgba(color)}],
+        cylinders=cyl,
+        texts=[_text(label[0], label[1], 4.0, robot, _rgba(label_color(color)))],
+        metadata=[{"key": "segment", "value": segment}, {"key": "speed", "value": f"{speed:.3f} m/s"}],
+    )
+
+
 def tick_messages(
-    ch: dict[str, int], mission: Any, colors: dict[str, str], ticks: np.ndarray, st: dict[str, dict[str, np.ndarray]]
+    ch: dict[str, int],
+    mission: Any,
+    colors: dict[str, str],
+    ticks: np.ndarray,
+    st: dict[str, dict[str, np.ndarray]],
+    view: View | None = None,
 ) -> list[tuple[int, int, dict[str, Any]]]:
     """Per tick (log times ``ticks`` [ns]): each robot's ``/robots/<robot>/state``, the ``/tf`` transforms and the
     ``/scene/robots`` markers, from samples ``st`` at those ticks (x, y, vx, vy, segment; robots missing from
-    ``st`` or with fewer samples are left out from then on)."""
+    ``st`` or with fewer samples are left out from then on). Robot labels cover no other label at ``view`` (the
+    scene's, :func:`scene_view`; default the mission's alone)."""
     msgs: list[tuple[int, int, dict[str, Any]]] = []
     robots = [r.name for r in mission.robots]
     sep = float(mission.mission.separation)
     heading = {r: 0.0 for r in robots}
+    view = view if view is not None else scene_view(mission)
+    fixed = static_labels(mission, view)[1] if view is not None else []
+    places: dict[str, int] = {}
     for k, ns in enumerate(ticks.tolist()):
         stamp = timestamp(ns)
         t_k = (ns - EPOCH_NS) / 1e9
         transforms, markers = [], []
-        for r in robots:
-            s = st.get(r)
-            if s is None or k >= len(s["x"]):
-                continue
+        here = [r for r in robots if r in st and k < len(st[r]["x"])]
+        xy = np.array([(float(st[r]["x"][k]), float(st[r]["y"][k])) for r in here]).reshape(-1, 2)
+        clearance = max(sep, 2.0) + 1.0
+        labels = robot_label_places(fixed, view, here, xy, clearance, places) if view is not None else {}
+        for r in here:
+            s = st[r]
             x, y, vx, vy = (float(s[key][k]) for key in ("x", "y", "vx", "vy"))
             speed = math.hypot(vx, vy)
             msgs.append(
@@ -337,21 +421,8 @@ def tick_messages(
                     "rotation": q,
                 }
             )
-            c = colors[r]
-            cyl = [_disc(x, y, sep, _rgba(c, 0.2), height=0.5, z=0.5)] if sep > 0 else []
-            markers.append(
-                _entity(
-                    ns,
-                    f"robot/{r}",
-                    spheres=[{"pose": _pose(x, y, 2.0), "size": {"x": 4.0, "y": 4.0, "z": 4.0}, "color": _rgba(c)}],
-                    cylinders=cyl,
-                    texts=[_text(x, y + max(sep, 2.0) + 3.0, 4.0, r, _rgba(c))],
-                    metadata=[
-                        {"key": "segment", "value": str(s["segment"][k])},
-                        {"key": "speed", "value": f"{speed:.3f} m/s"},
-                    ],
-                )
-            )
+            label = labels.get(r, (x, y + max(sep, 2.0) + 3.0))
+            markers.append(robot_marker(ns, r, (x, y), colors[r], sep, label, str(s["segment"][k]), speed))
         msgs.append((ns, ch["/tf"], {"transforms": transforms}))
         msgs.append((ns, ch["/scene/robots"], {"deletions": [], "entities": markers}))
     return msgs

@@ -33,7 +33,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ntgdsl.io.mcap_.log_time import mission_time_ns, timestamp
-from ntgdsl.io.mcap_.messages import Channel, iteration_message, scene_message, solve_channels, tick_messages
+from ntgdsl.io.mcap_.messages import (
+    Channel,
+    iteration_message,
+    path_entities,
+    scene_message,
+    scene_view,
+    solve_channels,
+    tick_messages,
+)
 from ntgdsl.io.mcap_.writer import mission_attachment, solver_metadata, write_channels
 from ntgdsl.io.palette import robot_colors
 
@@ -78,16 +86,18 @@ def simulation_messages(sim: Simulation) -> tuple[list[Channel], list[tuple[int,
     # the scene at t = 0, at each change of the world and each accepted re-solve, with the world and plan of then
     times = sorted({0.0} | {t for t, _ in worlds} | {t for t, _ in sim.plans})
     plan_at = sorted(sim.plans, key=lambda p: p[0])
+    # one view for every scene and tick: the one the layout fits to the first scene (labels placed at its zoom)
+    view = scene_view(mission, path_entities(plan_at[0][1], colors, mission_time_ns(0.0)))
     for t in times:
         world = [w for tw, w in worlds if tw <= t][-1]
         plan = [p for tp, p in plan_at if tp <= t][-1]
         ns = mission_time_ns(t)
-        msgs.append((ns, ch["/scene"], scene_message(world, plan, colors, ns, t)))
+        msgs.append((ns, ch["/scene"], scene_message(world, plan, colors, ns, t, view)))
     # executed motion
     longest = max(sim.states.values(), key=lambda s: len(s["t"]), default=None)
     if longest is not None and len(longest["t"]):
         ticks = np.array([mission_time_ns(float(t)) for t in longest["t"]], dtype=np.int64)
-        msgs += tick_messages(ch, mission, colors, ticks, sim.states)
+        msgs += tick_messages(ch, mission, colors, ticks, sim.states, view)
     for t, level, text, who in sim.log:
         ns = mission_time_ns(t)
         msgs.append(
