@@ -5,11 +5,11 @@ Usage: python benchmarks/gallery.py [--viewer ../shared/viewer] [--out docs/gall
 
 Per mission (default every ``missions/*.toml``): solve it, write its MCAP log and the layout ``ntg layout`` builds
 from the log, and take the headless viewer's pictures (``shot.sh``: Foxglove Studio 1.48 in chromium) at the plan's
-start, middle and end, downscaled to 1200 px wide. Then one live view (``live_shot.sh``): ``ntg simulate --live`` of
-the pop-up threat, two pictures on one connection, which must differ (the scene moves). Writes the pictures to
-``--out`` and the page ``docs/gallery.md``. Exits 1 if a picture's page logged a console error (the count
-``shot.sh`` prints), a shot failed, or the live view's two pictures are the same; the page is written either way, so
-what failed can be looked at.
+start, middle and end, at the viewer's 1600 x 1000 px (downscaled, the labels lost letters). Then one live view
+(``live_shot.sh``): ``ntg simulate --live`` of the pop-up threat, two pictures on one connection, which must differ
+(the scene moves). Writes the pictures to ``--out`` and the page ``docs/gallery.md``. Exits 1 if a picture's page
+logged a console error (the count ``shot.sh`` prints), a shot failed, or the live view's two pictures are the same;
+the page is written either way, so what failed can be looked at.
 
 Needs the viewer set up once (``../shared/viewer/setup.sh``, about a minute); takes about 45 s a picture (two at a
 time with ``--jobs 2``).
@@ -39,8 +39,6 @@ from ntgdsl.io.mcap_ import foxglove_layout, log_layout, write_mcap
 ROOT = Path(__file__).resolve().parents[1]
 EPOCH = dt.datetime(2026, 1, 1, tzinfo=dt.UTC)
 """Mission time 0 in an ntg log."""
-WIDTH = 1200
-"""Width [px] of a picture in the docs."""
 
 
 @dataclass
@@ -62,7 +60,7 @@ def seek(t: float) -> str:
 
 
 def take(viewer: Path, log: Path, layout: Path, shot: Shot) -> Shot:
-    """Take ``shot`` of ``log`` with ``layout``; downscale it; read its console error count."""
+    """Take ``shot`` of ``log`` with ``layout``; save it (as the viewer drew it); read its console error count."""
     with tempfile.TemporaryDirectory() as tmp:
         raw = Path(tmp) / "shot.png"
         args = ["sh", str(viewer / "shot.sh"), str(log), str(raw), seek(shot.t) if shot.t > 0 else "", str(layout)]
@@ -75,10 +73,8 @@ def take(viewer: Path, log: Path, layout: Path, shot: Shot) -> Shot:
         if shot.errors:
             console = raw.with_suffix(".console.txt")
             shot.message = console.read_text(errors="replace")[:2000] if console.exists() else ""
-        picture = Image.open(raw)
-        picture.thumbnail((WIDTH, WIDTH))
         shot.png.parent.mkdir(parents=True, exist_ok=True)
-        picture.save(shot.png, optimize=True)
+        Image.open(raw).save(shot.png, optimize=True)
     return shot
 
 
@@ -96,10 +92,15 @@ def mission_shots(mission_path: Path, out: Path, work: Path) -> tuple[list[Shot]
     ]
     robots = ", ".join(r.name for r in sol.mission.robots)
     caption = (
-        f"{len(sol.mission.robots)} robots ({robots}), {len(sol.mission.targets)} targets, "
-        f"{len(sol.mission.zones)} zones; {sol.status.value}, cost {sol.cost:.6g}, horizon {h:.2f} s"
+        f"{counted(len(sol.mission.robots), 'robot')} ({robots}), {counted(len(sol.mission.targets), 'target')}, "
+        f"{counted(len(sol.mission.zones), 'zone')}; {sol.status.value}, cost {sol.cost:.6g}, horizon {h:.2f} s"
     )
     return shots, log, layout, caption
+
+
+def counted(n: int, noun: str) -> str:
+    """``n`` and the noun, plural unless n is 1 ("1 zone", "2 zones")."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 LIVE_VIEWS = (
@@ -110,7 +111,8 @@ LIVE_VIEWS = (
 
 
 def live_view(viewer: Path, out: Path, work: Path, command: str, mission: Path) -> tuple[list[Path], str]:
-    """``ntg COMMAND MISSION --live``, shot twice on one connection, 6 s apart; (pictures, what went wrong)."""
+    """``ntg COMMAND MISSION --live``, shot twice on one connection, 6 s of wall time apart; (pictures, what went
+    wrong)."""
     ntg = shutil.which("ntg") or "ntg"
     layout = work / f"live-{command}.json"
     layout.write_text(json.dumps(foxglove_layout(ntgdsl.load_mission(mission))))
@@ -142,10 +144,8 @@ def live_view(viewer: Path, out: Path, work: Path, command: str, mission: Path) 
     digests = {hashlib.sha256(p.read_bytes()).hexdigest() for p in pictures}
     saved = []
     for i, p in enumerate(pictures):
-        picture = Image.open(p)
-        picture.thumbnail((WIDTH, WIDTH))
         target = out / f"live-{command}-{i + 1}.png"
-        picture.save(target, optimize=True)
+        Image.open(p).save(target, optimize=True)
         saved.append(target)
     problem = "" if len(digests) == 2 else "the two pictures are the same: the scene did not move"
     if errors:
@@ -181,7 +181,8 @@ def page(out: Path, captions: dict[str, str], shots: list[Shot], live: list[Path
             "## Live views",
             "",
             "`ntg solve missions/lian_murray_2003.toml --live` and `ntg simulate missions/popup_threat.toml --live`,",
-            "each seen in the viewer twice, 6 s apart on one connection: the robots move between the two pictures.",
+            "each seen in the viewer twice on one connection, 6 s of wall time apart (the plots' clocks are mission",
+            "time): the robots move between the two pictures.",
             "",
         ]
         lines += [f"![{p.stem}]({rel}/{p.name})" for p in live] + [""]

@@ -11,6 +11,7 @@ from pydantic_core import PydanticUndefined
 from ntgdsl.mission import schema
 from ntgdsl.mission.relations import Relation
 from ntgdsl.mission.settings import CostWeights, SolverSettings, SplineSettings
+from ntgdsl.mission.zones import PolygonZone, Zone
 
 MARKER = "<!-- mission-reference -->"
 
@@ -20,7 +21,8 @@ TABLES: list[tuple[str, type[BaseModel]]] = [
     ("[cost]", CostWeights),
     ("[solver]", SolverSettings),
     ("[[targets]]", schema.Target),
-    ("[[zones]]", schema.Zone),
+    ("[[zones]] (a disc)", Zone),
+    ("[[zones]] (a polygon)", PolygonZone),
     ("[[robots]] (every model)", schema.Robot),
     *[(f'[[robots]] dynamics = "{name}"', cls) for name, cls in schema.ROBOT_CLASSES.items()],
     ("[[robots.activities]]", schema.Activity),

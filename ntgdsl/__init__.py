@@ -37,6 +37,7 @@ _EXPORTS: dict[str, str] = {
     "ReplanError": "ntgdsl.errors",
     "ReplannedSolution": "ntgdsl.replanning.replanned",
     "Report": "ntgdsl.verify.report",
+    "PolygonZone": "ntgdsl.mission.zones",
     "Robot": "ntgdsl.mission.schema",
     "RobotState": "ntgdsl.replanning.start_state",
     "Simulation": "ntgdsl.replanning.simulation",
@@ -52,7 +53,7 @@ _EXPORTS: dict[str, str] = {
     "Transcription": "ntgdsl.transcription.transcription",
     "UnicycleRobot": "ntgdsl.mission.schema",
     "UnknownBackend": "ntgdsl.errors",
-    "Zone": "ntgdsl.mission.schema",
+    "Zone": "ntgdsl.mission.zones",
     "available_backends": "ntgdsl.sqp.backends",
     "check_temporal": "ntgdsl.temporal.network",
     "load_events": "ntgdsl.mission.events",
@@ -89,6 +90,7 @@ __all__ = [
     "Model",
     "ModelError",
     "NtgError",
+    "PolygonZone",
     "Problem",
     "Relation",
     "ReplanError",
@@ -193,8 +195,8 @@ if TYPE_CHECKING:
         SingleIntegratorRobot,
         Target,
         UnicycleRobot,
-        Zone,
     )
+    from ntgdsl.mission.zones import PolygonZone, Zone
     from ntgdsl.model.model import Model
     from ntgdsl.plot.picture import plot_solution
     from ntgdsl.replanning.replan import replan

@@ -234,6 +234,47 @@ activities = [
     )
 
 
+def one_robot_polygon(clockwise: bool = False) -> str:
+    """r1 visits t1 = (0, 20) then t2 = (30, 20) past an L-shaped keep-out polygon between them (listed clockwise or
+    counter-clockwise) and a keep-out disc beside it."""
+    ring = [[10.0, 14.0], [20.0, 14.0], [20.0, 18.0], [14.0, 18.0], [14.0, 26.0], [10.0, 26.0]]
+    if clockwise:
+        ring = ring[::-1]
+    return (
+        _header("one_robot_polygon", "one robot, two targets, an L-shaped keep-out polygon in between")
+        + f"""
+[[targets]]
+name = "t1"
+position = [0.0, 20.0]
+radius = 2.0
+
+[[targets]]
+name = "t2"
+position = [30.0, 20.0]
+radius = 2.0
+
+[[zones]]
+name = "building"
+polygon = {ring}
+
+[[zones]]
+name = "tree"
+center = [24.0, 28.0]
+radius = 2.0
+
+[[robots]]
+name = "r1"
+start = [0.0, 0.0]
+max_input = [4.0, 4.0]
+safety_radius = 1.0
+activities = [
+  {{ name = "look1", target = "t1", min_duration = 1.0 }},
+  {{ name = "look2", target = "t2", min_duration = 1.0 }},
+]
+"""
+    )
+
+
 FEASIBLE: dict[str, Callable[[], str]] = {
     "one_robot_one_target": one_robot_one_target,
     "one_robot_keep_out": one_robot_keep_out,
@@ -573,6 +614,6 @@ def load(factory: Callable[[], str] | str) -> Mission:
             or OTHER_DYNAMICS.get(factory)
             or FORMATIONS.get(factory)
             or DISJUNCTIVE.get(factory)
-            or {"infeasible_separation": infeasible_separation}[factory]
+            or {"infeasible_separation": infeasible_separation, "one_robot_polygon": one_robot_polygon}[factory]
         )
     return loads_mission(factory(), source=f"<{factory.__name__}>")

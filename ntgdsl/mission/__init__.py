@@ -39,8 +39,8 @@ from ntgdsl.mission.schema import (
     Target,
     UnicycleRobot,
     Vec2,
-    Zone,
 )
+from ntgdsl.mission.zones import AnyZone, PolygonZone, Zone
 
 __all__ = [
     "ALLEN_RELATIONS",
@@ -48,11 +48,13 @@ __all__ = [
     "ROBOT_CLASSES",
     "Activity",
     "AnyRobot",
+    "AnyZone",
     "CostWeights",
     "DoubleIntegratorRobot",
     "Formation",
     "Mission",
     "MissionHeader",
+    "PolygonZone",
     "Relation",
     "RelationName",
     "Robot",

@@ -13,11 +13,15 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from ntgdsl.errors import MissionError, Problem
+from ntgdsl.mission.polygon import polygon_problems
 from ntgdsl.mission.relations import GAP_RELATIONS
 from ntgdsl.mission.schema import Mission, Robot
 from ntgdsl.mission.settings import POSITIVE_SOLVER_KEYS
 from ntgdsl.mission.static_checks import static_problems
+from ntgdsl.mission.zones import AnyZone, PolygonZone
 
 
 def validate_mission(mission: Mission) -> Mission:
@@ -177,13 +181,21 @@ def _places(m: Mission) -> list[Problem]:
     for i, t in enumerate(m.targets):
         if t.radius <= 0:
             add(f"targets[{i}].radius", f"must be > 0 [m], got {t.radius}")
+    valid: list[AnyZone] = []  # zones whose shape is sound: only those are asked what lies inside them
     for i, z in enumerate(m.zones):
-        if z.radius <= 0:
+        if isinstance(z, PolygonZone):
+            for problem in polygon_problems(z.polygon):
+                add(f"zones[{i}].polygon", f"zone '{z.name}' {problem}")
+            if not polygon_problems(z.polygon):
+                valid.append(z)
+        elif z.radius <= 0:
             add(f"zones[{i}].radius", f"must be > 0 [m], got {z.radius}")
+        else:
+            valid.append(z)
 
     def in_zone(pt: tuple[float, float]) -> str | None:
-        for z in m.zones:
-            if z.radius > 0 and math.dist(pt, z.center) < z.radius:
+        for z in valid:
+            if z.clearance(np.array([pt]))[0] < 0.0:
                 return z.name
         return None
 

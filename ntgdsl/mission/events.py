@@ -29,7 +29,9 @@ from typing import Any, TypeGuard
 
 from ntgdsl.errors import EventsError, Problem
 from ntgdsl.mission.change import without_robots
-from ntgdsl.mission.schema import Mission, Zone
+from ntgdsl.mission.polygon import polygon_problems
+from ntgdsl.mission.schema import Mission
+from ntgdsl.mission.zones import AnyZone, PolygonZone, Zone
 
 
 class EventKind(StrEnum):
@@ -43,7 +45,8 @@ class EventKind(StrEnum):
 
 
 KINDS: dict[EventKind, str] = {
-    EventKind.ADD_ZONE: "{ name, center = [x, y], radius } [m]: a keep-out zone appears",
+    EventKind.ADD_ZONE: "{ name, center = [x, y], radius } or { name, polygon = [[x, y], ...] } [m]: a keep-out zone "
+    "appears",
     EventKind.REMOVE_ZONE: '"name": a keep-out zone vanishes',
     EventKind.MOVE_TARGET: "{ name, position = [x, y] } [m]: a target moves",
     EventKind.DELAY: "{ robot, seconds } [s]: the robot stands still that long",
@@ -76,6 +79,8 @@ class Event:
     def describe(self) -> str:
         """One sentence, for logs."""
         v = self.value
+        if self.kind == EventKind.ADD_ZONE and "polygon" in v:
+            return f"zone '{v['name']}' appears (a polygon of {len(v['polygon'])} vertices)"
         if self.kind == EventKind.ADD_ZONE:
             return f"zone '{v['name']}' appears at [{v['center'][0]:g}, {v['center'][1]:g}] (radius {v['radius']:g} m)"
         if self.kind == EventKind.REMOVE_ZONE:
@@ -128,7 +133,8 @@ def _vec2(v: Any) -> bool:
 
 
 def _table(raw: Any, path: str, keys: dict[str, str], problems: list[Problem]) -> dict[str, Any] | None:
-    """A table with exactly ``keys`` (name -> 'str' | 'number' | 'positive' | 'vec2'); None if unusable."""
+    """A table with exactly ``keys`` (name -> 'str' | 'number' | 'positive' | 'vec2' | 'polygon'); None if
+    unusable."""
     if not isinstance(raw, dict):
         problems.append(Problem(path, f"expected a table {{ {', '.join(keys)} }}, got {raw!r}"))
         return None
@@ -150,11 +156,23 @@ def _table(raw: Any, path: str, keys: dict[str, str], problems: list[Problem]) -
         elif kind == "vec2" and not _vec2(v):
             problems.append(Problem(f"{path}.{k}", f"expected [x, y] (2 finite numbers) [m], got {v!r}"))
             ok = False
+        elif kind == "polygon" and (not isinstance(v, list) or not all(_vec2(p) for p in v) or polygon_problems(v)):
+            why = polygon_problems(v) if isinstance(v, list) and all(_vec2(p) for p in v) else []
+            problems.append(Problem(f"{path}.{k}", why[0] if why else f"expected [[x, y], ...] [m], got {v!r}"))
+            ok = False
         elif kind == "positive" and not (_number(v) and v > 0):
             problems.append(Problem(f"{path}.{k}", f"must be a number > 0, got {v!r}"))
             ok = False
         else:
-            out[k] = tuple(float(x) for x in v) if kind == "vec2" else float(v) if kind == "positive" else v
+            out[k] = (
+                tuple(float(x) for x in v)
+                if kind == "vec2"
+                else float(v)
+                if kind == "positive"
+                else tuple(tuple(float(x) for x in p) for p in v)
+                if kind == "polygon"
+                else v
+            )
     return out if ok else None
 
 
@@ -191,7 +209,12 @@ def events_from_dict(data: dict[str, Any], mission: Mission, source: str = "<dic
         kind = kinds[0]
         v = ev[kind]
         if kind == EventKind.ADD_ZONE:
-            value: Any = _table(v, f"{path}.{kind}", {"name": "str", "center": "vec2", "radius": "positive"}, problems)
+            shape = (
+                {"polygon": "polygon"}
+                if isinstance(v, dict) and "polygon" in v
+                else {"center": "vec2", "radius": "positive"}
+            )
+            value: Any = _table(v, f"{path}.{kind}", {"name": "str", **shape}, problems)
         elif kind == EventKind.MOVE_TARGET:
             value = _table(v, f"{path}.{kind}", {"name": "str", "position": "vec2"}, problems)
         elif kind == EventKind.DELAY:
@@ -266,7 +289,11 @@ def apply_event(mission: Mission, event: Event) -> tuple[Mission, list[str]]:
     """The mission after ``event``, and a sentence per relation or formation it drops (a delay: unchanged)."""
     v = event.value
     if event.kind == EventKind.ADD_ZONE:
-        zone = Zone(name=v["name"], center=v["center"], radius=v["radius"])
+        zone: AnyZone = (
+            PolygonZone(name=v["name"], polygon=v["polygon"])
+            if "polygon" in v
+            else Zone(name=v["name"], center=v["center"], radius=v["radius"])
+        )
         return mission.model_copy(update={"zones": [*mission.zones, zone]}), []
     if event.kind == EventKind.REMOVE_ZONE:
         return mission.model_copy(update={"zones": [z for z in mission.zones if z.name != v]}), []

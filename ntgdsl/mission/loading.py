@@ -26,6 +26,7 @@ from ntgdsl.mission.checks import mission_problems, validate_mission
 from ntgdsl.mission.examples import close_examples
 from ntgdsl.mission.relations import ALLEN_RELATIONS, RELATION_ERROR
 from ntgdsl.mission.schema import DEFAULT_DYNAMICS, ROBOT_CLASSES, Mission, Robot
+from ntgdsl.mission.zones import PolygonZone, Zone
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -226,12 +227,18 @@ def _keys(model: type[BaseModel]) -> list[str]:
     return [k for k, f in model.model_fields.items() if not f.exclude]
 
 
-def _nested_model(annotation: Any) -> type[BaseModel] | dict[str, type[Robot]] | None:
+ZONE_CLASSES: dict[str, type[BaseModel]] = {"disc": Zone, "polygon": PolygonZone}
+"""The zone classes by their tag (:data:`ntgdsl.mission.zones.AnyZone`)."""
+
+
+def _nested_model(annotation: Any) -> type[BaseModel] | dict[str, type[BaseModel]] | None:
     """What a field holds below it: a model class (itself, or the element of a list or optional), the
-    robot classes by ``dynamics`` for the robots, None for leaves."""
+    robot classes by ``dynamics`` for the robots, the zone classes by kind for the zones, None for leaves."""
     for arg in _types_in(annotation):
         if isinstance(arg, type) and issubclass(arg, Robot):
-            return ROBOT_CLASSES
+            return dict(ROBOT_CLASSES)
+        if isinstance(arg, type) and issubclass(arg, (Zone, PolygonZone)):
+            return ZONE_CLASSES
         if isinstance(arg, type) and issubclass(arg, BaseModel):
             return arg
     return None

@@ -27,6 +27,7 @@ from ntgdsl.mission.base import Vec2
 from ntgdsl.mission.relations import Relation
 from ntgdsl.mission.settings import REFERENCE_LENGTH, CostWeights, SolverScales, SolverSettings, SplineSettings
 from ntgdsl.mission.toml_writer import mission_to_toml
+from ntgdsl.mission.zones import AnyZone
 
 
 class MissionHeader(_Model):
@@ -53,14 +54,6 @@ class Target(_Model):
     name: str
     position: Vec2 = Field(description="Centre [x, y] [m].")
     radius: float = Field(description="Radius of the region a robot must stay in during an action [m].")
-
-
-class Zone(_Model):
-    """A ``[[zones]]`` entry: a keep-out circle."""
-
-    name: str
-    center: Vec2 = Field(description="Centre [x, y] [m].")
-    radius: float = Field(description="Keep-out radius [m].")
 
 
 class Activity(_Model):
@@ -330,7 +323,7 @@ class Mission(_Model):
     cost: CostWeights = CostWeights()
     solver: SolverSettings = SolverSettings()
     targets: list[Target] = Field(default_factory=list)
-    zones: list[Zone] = Field(default_factory=list)
+    zones: list[AnyZone] = Field(default_factory=list)
     robots: list[AnyRobot] = Field(default_factory=list)
     relations: list[Relation] = Field(default_factory=list)
     formations: list[Formation] = Field(default_factory=list)

@@ -31,8 +31,12 @@ import math
 from itertools import combinations
 from typing import NamedTuple
 
+import numpy as np
+
 from ntgdsl.errors import Problem
+from ntgdsl.mission.polygon import polygon_problems
 from ntgdsl.mission.schema import Activity, Formation, Mission, Robot, Target
+from ntgdsl.mission.zones import PolygonZone
 
 OVERLAPPING = (
     "meets",
@@ -196,15 +200,21 @@ class _Checks:
         separation or the communication range at t = 0."""
         P: list[Problem] = []
         for i, r in enumerate(self.m.robots):
+            r_s = max(r.safety_radius, 0.0)
             for z in self.m.zones:
-                d, R = math.dist(r.start, z.center), z.radius + max(r.safety_radius, 0.0)
+                if isinstance(z, PolygonZone):
+                    c = float(z.clearance(np.array([r.start]))[0]) if not polygon_problems(z.polygon) else np.inf
+                    if c < r_s - self.tol:
+                        P.append(Problem(f"robots[{i}].start", self._start_in_polygon(r.start, z.name, c, r_s)))
+                    continue
+                d, R = math.dist(r.start, z.center), z.radius + r_s
                 if z.radius > 0 and d < R - self.tol:
                     P.append(
                         Problem(
                             f"robots[{i}].start",
                             f"start {list(r.start)} is inside keep-out zone '{z.name}' "
                             f"({_m(d)} m from its centre, closer than its radius {z.radius:g} m + the robot's "
-                            f"safety_radius {max(r.safety_radius, 0.0):g} m)",
+                            f"safety_radius {r_s:g} m)",
                         )
                     )
         lower, upper = self._team_rules()
@@ -221,6 +231,35 @@ class _Checks:
                 )
         return P
 
+    @staticmethod
+    def _start_in_polygon(start: tuple[float, float], zone: str, c: float, r_s: float) -> str:
+        """The message of a start at clearance c [m] from polygon zone ``zone``, with safety radius r_s [m]."""
+        if c < 0:
+            return f"start {list(start)} is inside keep-out zone '{zone}' (a polygon: {_m(-c)} m inside it)"
+        return (
+            f"start {list(start)} is inside keep-out zone '{zone}' inflated by the robot's safety_radius {r_s:g} m "
+            f"(a polygon: {_m(c)} m from it)"
+        )
+
+    def _target_in_polygon(self, i: int, j: int, r: Robot, t: Target, z: PolygonZone) -> list[Problem]:
+        """Robot i's activity j at target t, if t lies wholly inside polygon zone z inflated by r's safety radius:
+        every point of the target is within ``clearance(centre) + radius`` of the polygon (the clearance changes
+        by at most the distance moved). A centre inside the polygon itself is reported at targets[..] already."""
+        if polygon_problems(z.polygon):
+            return []
+        c = float(z.clearance(np.array([t.position]))[0])
+        r_s = max(r.safety_radius, 0.0)
+        if c < 0.0 or c + t.radius >= r_s - self.tol:
+            return []
+        return [
+            Problem(
+                f"robots[{i}].activities[{j}].target",
+                f"target '{t.name}' lies wholly inside keep-out zone '{z.name}' inflated by {r.name}'s "
+                f"safety_radius: its farthest point is {_m(c + t.radius)} m from the polygon, within "
+                f"{r.safety_radius:g} m",
+            )
+        ]
+
     def activities(self) -> list[Problem]:
         """A target that lies wholly inside a keep-out zone inflated by the visiting robot's safety radius;
         two robots whose last targets cannot hold them by the separation and range rules, where they stay."""
@@ -231,6 +270,9 @@ class _Checks:
                 if t is None:
                     continue
                 for z in self.m.zones:
+                    if isinstance(z, PolygonZone):
+                        P += self._target_in_polygon(i, j, r, t, z)
+                        continue
                     d, R = math.dist(t.position, z.center), z.radius + max(r.safety_radius, 0.0)
                     # a centre inside the zone itself is reported at targets[..].position already
                     if z.radius > 0 and z.radius <= d and d + t.radius < R - self.tol:

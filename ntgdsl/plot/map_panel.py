@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ntgdsl.io.palette import TARGET_COLOR, TARGET_TEXT_COLOR, ZONE_COLOR, ZONE_TEXT_COLOR
+from ntgdsl.mission.zones import Zone
 from ntgdsl.plot.labels import Placer, measure, renderer_of, ring, text_box, text_box_of_axes
 from ntgdsl.plot.map_groups import draw_formations, draw_violations
 from ntgdsl.plot.map_scene import (
@@ -95,6 +96,7 @@ class MapPanel:
 
     def _draw_scene(self, handles: list[Any]) -> None:
         from matplotlib.patches import Circle, Patch
+        from matplotlib.patches import Polygon as MplPolygon
 
         m, ax = self.s.mission, self.ax
         if m is None:
@@ -117,12 +119,26 @@ class MapPanel:
                 )
             )
         zones = (
-            [(z.center, z.radius, z.name) for z in m.zones]
+            [
+                (z.label_at(), z.radius, z.name, None)
+                if isinstance(z, Zone)
+                else (z.label_at(), 0.0, z.name, z.vertices)
+                for z in m.zones
+            ]
             if self.s.timed_zones is None
-            else [(z.center, z.radius, z.label) for z in self.s.timed_zones]
+            else [(z.center, z.radius, z.label, z.outline) for z in self.s.timed_zones]
         )
-        for center, radius, name in zones:
-            ax.add_patch(Circle(center, radius, facecolor="none", edgecolor=ZONE_COLOR, hatch="///", lw=1.2, zorder=1))
+        for center, radius, name, outline in zones:
+            style: dict[str, Any] = {
+                "facecolor": "none",
+                "edgecolor": ZONE_COLOR,
+                "hatch": "///",
+                "lw": 1.2,
+                "zorder": 1,
+            }
+            ax.add_patch(
+                Circle(center, radius, **style) if outline is None else MplPolygon(outline, closed=True, **style)
+            )
             self.fixed.append(
                 ax.text(
                     *center,

@@ -76,7 +76,7 @@ def map_limits(mission: Mission | None, states: dict[str, dict[str, np.ndarray]]
     if mission is not None:
         for c, r in (
             [(t.position, t.radius) for t in mission.targets]
-            + [(z.center, z.radius) for z in mission.zones]
+            + [z.disc() for z in mission.zones]
             + [(rb.start, 0.0) for rb in mission.robots]
         ):
             xs += [c[0] - r, c[0] + r]

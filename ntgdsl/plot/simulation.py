@@ -25,9 +25,13 @@ class TimedZone:
 
     name: str
     center: tuple[float, float]
+    """Centre [m] (a polygon: where its name goes, inside it)."""
     radius: float
+    """Radius [m] (a polygon: 0)."""
     since: float
     until: float | None
+    outline: np.ndarray | None = None
+    """A polygon's vertices (n, 2) [m]; None for a disc."""
 
     @property
     def label(self) -> str:
@@ -58,6 +62,25 @@ def is_simulation(mcap_log: McapLog) -> bool:
     return bool(mcap_log.messages_by_topic.get("/replan"))
 
 
+def _zone_shape(entity: dict[str, Any]) -> tuple[tuple[float, float], float, np.ndarray | None] | None:
+    """(centre [m], radius [m], polygon vertices or None) of a ``zone/`` entity of ``/scene``: a disc's cylinder,
+    or a polygon's outline (labelled at its text); None if it has neither."""
+    if entity.get("cylinders"):
+        cyl = entity["cylinders"][0]
+        return (
+            (float(cyl["pose"]["position"]["x"]), float(cyl["pose"]["position"]["y"])),
+            float(cyl["size"]["x"]) / 2,
+            None,
+        )
+    pts = [p for line in entity.get("lines", []) for p in line.get("points", [])]
+    if len(pts) < 4:
+        return None
+    ring = np.array([(p["x"], p["y"]) for p in pts[:-1]])  # the outline repeats its first vertex
+    texts = entity.get("texts", [])
+    at = texts[0]["pose"]["position"] if texts else {"x": float(ring[:, 0].mean()), "y": float(ring[:, 1].mean())}
+    return (float(at["x"]), float(at["y"])), 0.0, ring
+
+
 def simulation_overlay(mcap_log: McapLog) -> SimulationOverlay:
     """Read the overlay of a simulation log."""
     scenes = mcap_log.messages_by_topic.get("/scene", [])
@@ -73,20 +96,18 @@ def simulation_overlay(mcap_log: McapLog) -> SimulationOverlay:
         here = set()
         for e in msg.get("entities", []):
             eid = str(e.get("id", ""))
-            if not eid.startswith("zone/") or not e.get("cylinders"):
+            shape = _zone_shape(e) if eid.startswith("zone/") else None
+            if shape is None:
                 continue
             name = eid[5:]
-            cyl = e["cylinders"][0]
-            centre = (float(cyl["pose"]["position"]["x"]), float(cyl["pose"]["position"]["y"]))
-            radius = float(cyl["size"]["x"]) / 2
             here.add(name)
             if name not in seen or seen[name][3] is not None:
-                seen.setdefault(name, [centre, radius, t, None])
+                seen.setdefault(name, [shape, None, t, None])
                 seen[name][3] = None
         for name, z in seen.items():
             if name not in here and z[3] is None:
                 z[3] = t
-    out.zones = [TimedZone(n, z[0], z[1], z[2], z[3]) for n, z in seen.items()]
+    out.zones = [TimedZone(n, z[0][0], z[0][1], z[2], z[3], z[0][2]) for n, z in seen.items()]
     plans = [m for _, m in mcap_log.messages_by_topic.get("/plan", [])]
     final = dict(plans[-1]) if plans else dict(mcap_log.plan)
     names = [r["name"] for r in final["robots"]]

@@ -33,7 +33,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ntgdsl.errors import NtgError
-from ntgdsl.mission import Mission
+from ntgdsl.mission import AnyZone, Mission, PolygonZone
 from ntgdsl.mission.events import Event, EventKind, apply_event
 from ntgdsl.mission.loading import as_mission
 from ntgdsl.replanning.replan import replan
@@ -58,11 +58,11 @@ def _chord_distance(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarr
     return float(np.hypot(*(d0 + s * dd)))
 
 
-def _segment_gap(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
-    """Distance [m] from point c to the segment a-b."""
-    ab = b - a
-    s = float(np.clip((c - a) @ ab / (ab @ ab), 0.0, 1.0)) if ab @ ab > 0 else 0.0
-    return float(np.hypot(*(a + s * ab - c)))
+def _inside(z: AnyZone, clearance: float, r_s: float) -> str:
+    """How far inside zone z a point at ``clearance`` [m] of it is, for a robot of safety radius r_s [m]."""
+    if isinstance(z, PolygonZone):
+        return f"{clearance:.3g} m from the polygon, within the robot's safety radius {r_s:g} m"
+    return f"{clearance + z.radius:.3g} m from its centre, radius {z.radius:g} m + safety radius {r_s:g} m"
 
 
 class _Loop:
@@ -197,9 +197,8 @@ class _Loop:
             if np.hypot(*(q - a)) > r.speed_bound() * self.dt * (1 + 1e-6) + self.tol:
                 why = "it is behind its plan (no feasible re-solve yet)"
             for z in self.world.zones:
-                R = z.radius + r.safety_radius
-                c = np.asarray(z.center, dtype=float)
-                if _segment_gap(a, q, c) < R - self.tol and np.hypot(*(a - c)) >= R - self.tol:
+                R = r.safety_radius  # the least clearance [m] of the zone's own boundary
+                if z.segment_clearance(a, q) < R - self.tol and z.clearance(a[None, :])[0] >= R - self.tol:
                     why = f"its plan would enter zone '{z.name}'"
             if why is None:
                 cand[r.name], vel[r.name] = q, np.array([s[r.name]["vx"][0], s[r.name]["vy"][0]])
@@ -399,16 +398,13 @@ def _verdict(sim: Simulation, loop: _Loop, ok: bool) -> None:
                 continue
             sel = (st["t"] >= t0) & (st["t"] < t1)
             for z in world.zones:
-                d = np.hypot(st["x"][sel] - z.center[0], st["y"][sel] - z.center[1])
-                R = z.radius + r.safety_radius
-                if len(d):
-                    sim.min_zone_clearance = min(sim.min_zone_clearance, float(d.min()) - R)
-                if len(d) and d.min() < R - tol:
-                    k = int(np.argmin(d))
-                    out.append(
-                        f"{r.name} in zone '{z.name}' at t = {st['t'][sel][k]:.2f} s ({d[k]:.3g} m from its "
-                        f"centre, radius {z.radius:g} m + safety radius {r.safety_radius:g} m)"
-                    )
+                c = z.clearance(np.stack([st["x"][sel], st["y"][sel]], axis=1))
+                R = r.safety_radius
+                if len(c):
+                    sim.min_zone_clearance = min(sim.min_zone_clearance, float(c.min()) - R)
+                if len(c) and c.min() < R - tol:
+                    k = int(np.argmin(c))
+                    out.append(f"{r.name} in zone '{z.name}' at t = {st['t'][sel][k]:.2f} s ({_inside(z, c[k], R)})")
     names = [n for n in sim.states if len(sim.states[n]["t"])]
     sep = sim.mission.mission.separation
     for i, a in enumerate(names):

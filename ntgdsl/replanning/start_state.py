@@ -171,12 +171,11 @@ def start_for_plan(
             )
             pos = q
     for z in mission.zones:
-        R = z.radius + robot.safety_radius
-        c = np.asarray(z.center, dtype=float)
-        d = float(np.hypot(*(pos - c)))
-        need = R + _keep_out_margin(robot, mission, seg, pos, at) * 1.01 + 1e-6 * max(R, 1.0)
+        R = robot.safety_radius  # the least clearance d [m] of the zone's own boundary
+        d = float(z.clearance(pos[None, :])[0])
+        need = R + _keep_out_margin(robot, mission, seg, pos, at) * 1.01 + 1e-6 * max(z.disc()[1] + R, 1.0)
         if R <= d < need:  # inside the zone itself: nothing to mend, the re-solve reports it
-            q = c + (pos - c) * (need / d)
+            q = pos + (need - d) * z.away(pos[None, :])[0]
             notes.append(
                 f"{robot.name} starts the re-solve at t = {at:.2f} s {need - d:.3g} m further from zone "
                 f"'{z.name}' than it is (out of the zone's sampling margin)"

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ntgdsl.mission import Mission, Zone
+from ntgdsl.mission import AnyZone, Mission
 from ntgdsl.temporal.timeline import Timeline
 from ntgdsl.transcription.transcription import Layout
 
@@ -28,7 +28,7 @@ OUTSIDE = 1.25
 
 
 def clear_zones(
-    v0: np.ndarray, layout: Layout, timeline: Timeline, mission: Mission, zones: list[Zone], greville: np.ndarray
+    v0: np.ndarray, layout: Layout, timeline: Timeline, mission: Mission, zones: list[AnyZone], greville: np.ndarray
 ) -> int:
     """Move transit control points of ``v0`` (in place) out of ``zones`` (see the module docstring); returns
     how many moved."""
@@ -40,7 +40,8 @@ def clear_zones(
         r_s = mission.robots[s.robot_index].safety_radius
         P = C[s.gid].T  # (p, 2)
         for z in zones:
-            c, R = np.asarray(z.center, dtype=float), z.radius + r_s
+            centre, radius = z.disc()  # a polygon's holding disc: its points moved out of that
+            c, R = np.asarray(centre, dtype=float), radius + r_s
             d = P - c
             dist = np.hypot(d[:, 0], d[:, 1])
             inside = dist < OUTSIDE * R

@@ -329,10 +329,11 @@ def _with_offset(
 
 
 def _zones(m: Mission, safety_radius: float) -> list[tuple[np.ndarray, float]]:
-    """Keep-out circles (centre, radius) the initial guess stays out of: zone, safety radius and 2 m (for 100 m
-    legs: it scales with the mission's length)."""
+    """Keep-out circles (centre, radius) the initial guess stays out of: each zone's disc (a polygon's holds it),
+    safety radius and 2 m (for 100 m legs: it scales with the mission's length)."""
     margin = 0.02 * m.length_scale  # 2 m for 100 m legs
-    return [(np.asarray(z.center, dtype=float), z.radius + safety_radius + margin) for z in m.zones]
+    discs = [z.disc() for z in m.zones]
+    return [(np.asarray(c, dtype=float), r + safety_radius + margin) for c, r in discs]
 
 
 def _length(path: list[np.ndarray]) -> np.ndarray:

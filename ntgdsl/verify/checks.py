@@ -10,7 +10,7 @@ from itertools import combinations
 
 import numpy as np
 
-from ntgdsl.mission import Mission
+from ntgdsl.mission import Mission, PolygonZone
 from ntgdsl.verify.allen import allen_excess
 from ntgdsl.verify.dynamics import INPUT_CHECKERS, Excess, input_tolerance
 from ntgdsl.verify.formations import formation_checks
@@ -175,14 +175,17 @@ def _keep_out(mission: Mission, trajs: list[Trajectory], grid: np.ndarray) -> Ch
             t = _piece_times(grid, piece)
             pos = piece.position(piece.tau(t))
             for zone in mission.zones:
-                R = zone.radius + r_s
-                d = R - np.hypot(*(pos - np.asarray(zone.center)).T)
+                d = r_s - zone.clearance(pos)
                 k = int(np.argmax(d))
+                where = (
+                    f"{r_s - d[k]:.6g} m from zone '{zone.name}' (a polygon; safety radius {r_s:g} m)"
+                    if isinstance(zone, PolygonZone)
+                    else f"{zone.radius + r_s - d[k]:.6g} m from the centre of zone '{zone.name}' (radius "
+                    f"{zone.radius:g} m + safety radius {r_s:g} m)"
+                )
                 w.offer(
                     float(d[k]),
-                    f"{traj.robot} in {piece.name} at t = {t[k]:.3f} s is "
-                    f"{R - d[k]:.6g} m from the centre of zone '{zone.name}' (radius {zone.radius:g} m "
-                    f"+ safety radius {r_s:g} m)",
+                    f"{traj.robot} in {piece.name} at t = {t[k]:.3f} s is {where}",
                     (traj.robot,),
                     piece.name,
                     float(t[k]),

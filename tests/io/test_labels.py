@@ -13,7 +13,15 @@ import pytest
 
 import ntgdsl
 from ntgdsl.io.mcap_ import iter_messages, write_mcap
-from ntgdsl.io.mcap_.labels import View, fixed_box, half_size, label_distance, overlaps, robot_label_places
+from ntgdsl.io.mcap_.labels import (
+    View,
+    fixed_box,
+    half_size,
+    label_distance,
+    marker_box,
+    overlaps,
+    robot_label_places,
+)
 from ntgdsl.io.mcap_.layout import foxglove_layout, log_layout
 from ntgdsl.io.mcap_.messages import log_messages, scene_view
 from ntgdsl.io.mcap_.simulation import write_simulation
@@ -109,24 +117,32 @@ def test_no_label_of_a_shipped_missions_log_covers_another(path: Path) -> None:
         boxes = np.vstack([static, _text_boxes(view, ents)])
         for i in range(len(boxes)):
             assert overlaps(boxes[i : i + 1], np.delete(boxes, i, axis=0))[0] == pytest.approx(0.0, abs=1e-9)
+        # no robot's label over a robot's marker (its own or another's)
+        spheres = [e["spheres"][0]["pose"]["position"] for e in ents if e["id"].startswith("robot/")]
+        markers = np.array([marker_box(view, p["x"], p["y"]) for p in spheres]).reshape(-1, 4)
+        robot_texts = _text_boxes(view, [e for e in ents if e["id"].startswith("robot/")])
+        assert np.all(overlaps(robot_texts, markers) == pytest.approx(0.0, abs=1e-9))
 
 
 @pytest.mark.slow
 def test_plot_legends_sit_beside_their_plots_in_the_maps_colours(tmp_path: Path) -> None:
-    """Every plot of a log's layout has its legend in a column beside it (or none for a single series), never
-    floating over the data, with names and no values; the speed series have the robots' colours on the map."""
-    mission = load_mission(MISSIONS[0].parent / "formation.toml")
-    sol = solve(mission)
-    log = write_mcap(sol, tmp_path / "f.mcap")
-    for layout in (log_layout(log), foxglove_layout(mission), foxglove_layout()):
-        plots = {k: v for k, v in layout["configById"].items() if k.startswith("Plot!")}
-        assert plots
-        for plot in plots.values():
-            assert plot["legendDisplay"] == ("left" if len(plot["paths"]) > 1 else "none")
-            assert plot["showPlotValuesInLegend"] is False
-    speed = log_layout(log)["configById"]["Plot!ntg-speed"]["paths"]
-    colors = robot_colors([r.name for r in mission.robots])
-    assert [(p["label"], p["color"]) for p in speed] == [(r.name, colors[r.name]) for r in mission.robots]
+    """Every plot of a log's layout has its legend in a column beside it (or none for a single series, whose title
+    names it), never floating over the data, with names and no values; the speed series have the robots' colours on
+    the map, and their legend names the robots even when there is one (no title names a lone robot)."""
+    for name in ("formation.toml", "single_robot_threats.toml"):
+        mission = load_mission(MISSIONS[0].parent / name)
+        log = write_mcap(solve(mission), tmp_path / f"{name}.mcap")
+        for layout in (log_layout(log), foxglove_layout(mission), foxglove_layout()):
+            plots = {k: v for k, v in layout["configById"].items() if k.startswith("Plot!")}
+            assert plots
+            for key, plot in plots.items():
+                shown = len(plot["paths"]) > 1 or key == "Plot!ntg-speed"
+                assert plot["legendDisplay"] == ("left" if shown else "none")
+                assert plot["showLegend"] is shown
+                assert plot["showPlotValuesInLegend"] is False
+        speed = log_layout(log)["configById"]["Plot!ntg-speed"]["paths"]
+        colors = robot_colors([r.name for r in mission.robots])
+        assert [(p["label"], p["color"]) for p in speed] == [(r.name, colors[r.name]) for r in mission.robots]
 
 
 @pytest.mark.slow

@@ -15,6 +15,7 @@ from typing import Any
 import jsonschema
 import numpy as np
 import pytest
+import shapely
 from typer.testing import CliRunner
 from viewer_schema import viewer_accepts
 
@@ -32,7 +33,7 @@ from ntgdsl.io.mcap_ import (
     tick_times_ns,
     write_mcap,
 )
-from ntgdsl.mission import Mission, load_mission, loads_mission
+from ntgdsl.mission import Mission, PolygonZone, load_mission, loads_mission
 from ntgdsl.solution.solution import Solution
 from ntgdsl.solve import solve
 from ntgdsl.temporal.network import ALLEN_DEFINITIONS
@@ -394,6 +395,13 @@ def test_constraints_hold_on_the_logged_trajectory(logged) -> None:
     # keep-out zones: enforced at samples_per_segment points per segment only, so a small margin
     for z in m.zones:
         for name, st in states.items():
+            if isinstance(z, PolygonZone):  # shapely's distance from the polygon, none of the solver's geometry
+                pts = shapely.points(np.stack([st["x"], st["y"]], axis=1))
+                poly = shapely.Polygon(z.polygon)
+                assert not shapely.contains(poly, pts).any(), (name, z.name)
+                r_s = next(r.safety_radius for r in m.robots if r.name == name)
+                assert shapely.distance(poly, pts).min() >= r_s * 0.95 - feas, (name, z.name)
+                continue
             d = np.hypot(st["x"] - z.center[0], st["y"] - z.center[1])
             assert d.min() >= z.radius * 0.95 - feas, (name, z.name, d.min())
 

@@ -107,6 +107,7 @@ TERM_CASES = [
         ("two_robots_range", "communication_range"),
         ("two_robots_equals", "separation"),
         ("one_robot_keep_out", "keep_out"),
+        ("one_robot_polygon", "keep_out"),
     ]
     for seed in SEEDS
 ] + [("paper", "separation", 0)]  # the paper's 310 variables: one seed

@@ -1,7 +1,7 @@
 """Where the map's labels go: the view the layout fits to a scene, and label positions at which no two labels of
 the map cover each other at that view.
 
-The viewers draw a label at a fixed size on screen (14 px, ``scale_invariant``), so whether two labels overlap
+The viewers draw a label at a fixed size on screen (:data:`FONT_PX`, ``scale_invariant``), so whether two labels overlap
 depends on the zoom. The layout's camera (:func:`fit_view`, :mod:`ntgdsl.io.mcap_.layout`) shows
 :attr:`View.distance` metres across the 3D panel's height, taken as :data:`VIEW_PIXELS`: at that zoom a label's
 box has a size in metres, and each label is put at the first of a few places round its anchor (above, below,
@@ -21,10 +21,11 @@ import numpy as np
 
 VIEW_PIXELS = 900.0
 """Height [px] of the 3D panel the placement assumes (the layout's map panel in a 1000 px high window)."""
-FONT_PX = 14.0
-"""Font size of every map label [px] (the scene's ``font_size``, scale invariant)."""
-CHAR_PX = 8.4
-"""Advance of one character [px] of the viewers' label font at :data:`FONT_PX`."""
+FONT_PX = 16.0
+"""Font size of every map label [px] (the scene's ``font_size``, scale invariant): at 14 px the headless viewer's
+WebGL text lost strokes ("base" read "baso" where a label fell between pixels)."""
+CHAR_PX = 0.6 * FONT_PX
+"""Advance of one character [px] of the viewers' (monospace) label font at :data:`FONT_PX`: 0.6 em."""
 PAD_PX = 3.0
 """Padding round a label's text [px] (the viewers' label box)."""
 GAP_PX = 4.0
@@ -62,7 +63,7 @@ def scene_discs(mission: Any | None, entities: Iterable[dict[str, Any]] = ()) ->
     if mission is not None:
         pts += [(float(r.start[0]), float(r.start[1]), 0.0) for r in mission.robots]
         pts += [(float(t.position[0]), float(t.position[1]), float(t.radius)) for t in mission.targets]
-        pts += [(float(z.center[0]), float(z.center[1]), float(z.radius)) for z in mission.zones]
+        pts += [(c[0], c[1], r) for c, r in (z.disc() for z in mission.zones)]
     pts += [
         (float(p["x"]), float(p["y"]), 0.0)
         for e in entities
@@ -153,15 +154,29 @@ def robot_label_places(
     previous: dict[str, int],
 ) -> dict[str, tuple[float, float]]:
     """Label centres [m] of robots ``names`` at positions ``xy`` (n, 2) [m] for one tick: each keeps ``clearance``
-    [m] from its robot and covers neither the static labels ``placer_boxes`` nor the robots' labels placed before it
-    (the last tick's place kept while free; ``previous`` is updated)."""
-    placer = Placer(view, list(placer_boxes))
+    [m] from its robot and covers neither the static labels ``placer_boxes``, nor any robot's marker
+    (:func:`marker_box`), nor the robots' labels placed before it (the last tick's place kept while free;
+    ``previous`` is updated)."""
+    markers = [marker_box(view, float(x), float(y)) for x, y in xy]
+    placer = Placer(view, [*placer_boxes, *markers])
     out = {}
     for r, (x, y) in zip(names, xy, strict=True):
         i, cx, cy = placer.place(float(x), float(y), clearance, r, previous.get(r))
         previous[r] = i
         out[r] = (cx, cy)
     return out
+
+
+MARKER_M = 2.0
+"""Radius [m] of a robot's marker on the map (its sphere, 4 m across)."""
+MARKER_PX = 6.0
+"""Least radius [px] a robot's marker covers on screen, however far the view is zoomed out."""
+
+
+def marker_box(view: View, x: float, y: float) -> np.ndarray:
+    """The box (x0, y0, x1, y1) [m] a robot's marker at (x, y) [m] covers at ``view``: no label is put over it."""
+    a = max(MARKER_M, MARKER_PX * view.metres_per_pixel)
+    return np.array([x - a, y - a, x + a, y + a])
 
 
 def label_distance(view: View, text: str, clearance: float) -> float:

@@ -56,28 +56,32 @@ def foxglove_layout(
     if names is not None:
         # the map's colours (the scene colours the mission's robots in its order)
         colors = robot_colors([r.name for r in mission.robots] if mission is not None else names)
-        template = cfg["Plot!ntg-speed"]["paths"][0]
-        cfg["Plot!ntg-speed"]["paths"] = [
+        template = cfg[SPEED_PLOT]["paths"][0]
+        cfg[SPEED_PLOT]["paths"] = [
             {**template, "value": f"/robots/{r}/state.speed", "label": r, "color": colors.get(r, "#7f7f7f")}
             for r in names
         ]
     for key, plot in cfg.items():
         if key.startswith("Plot!"):
-            legend_beside(plot)
+            legend_beside(plot, always=key == SPEED_PLOT)
     return layout
 
 
+SPEED_PLOT = "Plot!ntg-speed"
+"""The layout's plot of every robot's speed: its legend names the robots, however many."""
 LEGEND_CHAR_PX = 8
 """Width [px] of one character of a plot legend's entry (the legend's width follows the longest name)."""
 
 
-def legend_beside(plot: dict[str, Any]) -> None:
+def legend_beside(plot: dict[str, Any], always: bool = False) -> None:
     """Put a plot's legend in a column left of its plot, where it covers no data, as wide as its longest entry
-    (names only, no values; a long list scrolls); a plot of one series has none (its title names it)."""
+    (names only, no values; a long list scrolls); a plot of one series has none (its title names it) unless
+    ``always`` (the robots' speeds: a lone robot's name is in no title)."""
     longest = max((len(str(p.get("label", p["value"]))) for p in plot["paths"]), default=4)
+    shown = always or len(plot["paths"]) > 1
     plot.update(
-        showLegend=len(plot["paths"]) > 1,
-        legendDisplay="left" if len(plot["paths"]) > 1 else "none",
+        showLegend=shown,
+        legendDisplay="left" if shown else "none",
         showPlotValuesInLegend=False,
         sidebarDimension=min(40 + LEGEND_CHAR_PX * longest, 170),
     )

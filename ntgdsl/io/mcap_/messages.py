@@ -4,16 +4,18 @@ scene, robot markers, solver iterations, activity log), before encoding."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ntgdsl.io.mcap_.labels import Placer, View, fit_view, fixed_box, robot_label_places, scene_discs
+from ntgdsl.io.mcap_.labels import FONT_PX, Placer, View, fit_view, fixed_box, robot_label_places, scene_discs
 from ntgdsl.io.mcap_.log_time import EPOCH_NS, ITERATION_STEP_NS, mission_time_ns, tick_times_ns, timestamp
 from ntgdsl.io.palette import TARGET_COLOR, ZONE_COLOR, label_color, robot_colors
+from ntgdsl.mission.zones import PolygonZone
 
 if TYPE_CHECKING:
     from ntgdsl.solution.solution import Solution
@@ -69,7 +71,12 @@ def _disc(
     }
 
 
-def _text(x: float, y: float, z: float, text: str, color: dict[str, float], size: float = 14.0) -> dict[str, Any]:
+LABEL_Z = 6.0
+"""Height [m] of the targets' and bases' labels: above the robots' separation discs (0.5-1 m) and markers, which
+pass under them (at the discs' height a disc drawn after a label dimmed its letters)."""
+
+
+def _text(x: float, y: float, z: float, text: str, color: dict[str, float], size: float = FONT_PX) -> dict[str, Any]:
     return {
         "pose": _pose(x, y, z),
         "billboard": True,
@@ -224,14 +231,16 @@ def target_entity(tg: Any, ns: int, label: tuple[float, float] | None = None) ->
         ns,
         f"target/{tg.name}",
         cylinders=[_disc(x, y, tg.radius, _rgba(TARGET_COLOR, 0.35))],
-        texts=[_text(lx, ly, 1.0, tg.name, _rgba("#ffffff"))],
+        texts=[_text(lx, ly, LABEL_Z, tg.name, _rgba("#ffffff"))],
         metadata=[{"key": "radius", "value": f"{tg.radius:g} m"}],
     )
 
 
 def zone_entity(z: Any, ns: int) -> dict[str, Any]:
-    """The ``/scene`` entity ``zone/<name>`` of a keep-out zone: a red cylinder of its radius, labelled at its
-    centre."""
+    """The ``/scene`` entity ``zone/<name>`` of a keep-out zone: a red cylinder of its radius (a polygon: its area in
+    triangles and its outline, its vertices as metadata), labelled at its centre (a polygon: inside it)."""
+    if isinstance(z, PolygonZone):
+        return _polygon_entity(z, ns)
     x, y = z.center
     return _entity(
         ns,
@@ -239,6 +248,38 @@ def zone_entity(z: Any, ns: int) -> dict[str, Any]:
         cylinders=[_disc(x, y, z.radius, _rgba(ZONE_COLOR, 0.3), height=4.0)],
         texts=[_text(x, y, 5.0, zone_label(z), _rgba("#ff9896"))],
         metadata=[{"key": "radius", "value": f"{z.radius:g} m"}],
+    )
+
+
+def _polygon_entity(z: PolygonZone, ns: int) -> dict[str, Any]:
+    """:func:`zone_entity` of a polygon zone."""
+    color = _rgba(ZONE_COLOR, 0.3)
+    tri = [
+        {"x": float(p[k, 0]), "y": float(p[k, 1]), "z": 0.1}
+        for p in z.pieces
+        for i in range(1, len(p) - 1)
+        for k in (0, i, i + 1)
+    ]  # each convex piece as a fan
+    ring = [{"x": float(x), "y": float(y), "z": 0.2} for x, y in z.outline()]
+    x, y = z.label_at()
+    return _entity(
+        ns,
+        f"zone/{z.name}",
+        triangles=[{"pose": _pose(0, 0), "points": tri, "color": color, "colors": [], "indices": []}],
+        lines=[
+            {
+                "type": 0,
+                "pose": _pose(0, 0),
+                "thickness": 2.0,
+                "scale_invariant": True,
+                "points": ring,
+                "color": _rgba(ZONE_COLOR),
+                "colors": [],
+                "indices": [],
+            }
+        ],
+        texts=[_text(x, y, 5.0, zone_label(z), _rgba("#ff9896"))],
+        metadata=[{"key": "polygon", "value": json.dumps([list(v) for v in z.polygon])}],
     )
 
 
@@ -262,7 +303,8 @@ def static_labels(mission: Any, view: View) -> tuple[dict[str, tuple[float, floa
     """Where the labels of targets (``target/<name>``) and bases (``base/<robot>``) go [m] at ``view``, none over a
     zone's label (at its centre), a base's marker or another label placed before it; with every static label's box
     and the bases' markers [m]."""
-    placer = Placer(view, [fixed_box(view, z.center[0], z.center[1], zone_label(z)) for z in mission.zones])
+    anchors = [(z.label_at(), zone_label(z)) for z in mission.zones]
+    placer = Placer(view, [fixed_box(view, x, y, text) for (x, y), text in anchors])
     # the bases' markers (4 m cubes), which robots start on: no label over another robot's base
     placer.boxes += [np.array([x - 2.0, y - 2.0, x + 2.0, y + 2.0]) for x, y in (rb.start for rb in mission.robots)]
     where: dict[str, tuple[float, float]] = {}
@@ -332,7 +374,7 @@ def scene_entities(
                 ns,
                 f"base/{rb.name}",
                 cubes=[{"pose": _pose(sx, sy, 0.5), "size": {"x": 4.0, "y": 4.0, "z": 1.0}, "color": _rgba(c, 0.6)}],
-                texts=[_text(lx, ly, 1.0, f"{rb.name} base", _rgba(label_color(c)))],
+                texts=[_text(lx, ly, LABEL_Z, f"{rb.name} base", _rgba(label_color(c)))],
             )
         )
     return ents
@@ -369,26 +411,32 @@ def tick_messages(
     ticks: np.ndarray,
     st: dict[str, dict[str, np.ndarray]],
     view: View | None = None,
+    worlds: Sequence[tuple[float, Any]] = (),
 ) -> list[tuple[int, int, dict[str, Any]]]:
     """Per tick (log times ``ticks`` [ns]): each robot's ``/robots/<robot>/state``, the ``/tf`` transforms and the
     ``/scene/robots`` markers, from samples ``st`` at those ticks (x, y, vx, vy, segment; robots missing from
     ``st`` or with fewer samples are left out from then on). Robot labels cover no other label at ``view`` (the
-    scene's, :func:`scene_view`; default the mission's alone)."""
+    scene's, :func:`scene_view`; default the mission's alone): the static labels of the world in force at the tick
+    (``worlds``: (time [s], mission from then on), in order, as a simulation's zones change; none: ``mission``'s)."""
     msgs: list[tuple[int, int, dict[str, Any]]] = []
     robots = [r.name for r in mission.robots]
     sep = float(mission.mission.separation)
     heading = {r: 0.0 for r in robots}
     view = view if view is not None else scene_view(mission)
-    fixed = static_labels(mission, view)[1] if view is not None else []
+    worlds = list(worlds) or [(-math.inf, mission)]
+    fixed: dict[int, list[np.ndarray]] = {}  # static label boxes of each world, made when first needed
     places: dict[str, int] = {}
     for k, ns in enumerate(ticks.tolist()):
         stamp = timestamp(ns)
         t_k = (ns - EPOCH_NS) / 1e9
+        w = max(i for i, (t_w, _) in enumerate(worlds) if t_w <= t_k or i == 0)
+        if w not in fixed:
+            fixed[w] = static_labels(worlds[w][1], view)[1] if view is not None else []
         transforms, markers = [], []
         here = [r for r in robots if r in st and k < len(st[r]["x"])]
         xy = np.array([(float(st[r]["x"][k]), float(st[r]["y"][k])) for r in here]).reshape(-1, 2)
         clearance = max(sep, 2.0) + 1.0
-        labels = robot_label_places(fixed, view, here, xy, clearance, places) if view is not None else {}
+        labels = robot_label_places(fixed[w], view, here, xy, clearance, places) if view is not None else {}
         for r in here:
             s = st[r]
             x, y, vx, vy = (float(s[key][k]) for key in ("x", "y", "vx", "vy"))

@@ -97,7 +97,7 @@ def simulation_messages(sim: Simulation) -> tuple[list[Channel], list[tuple[int,
     longest = max(sim.states.values(), key=lambda s: len(s["t"]), default=None)
     if longest is not None and len(longest["t"]):
         ticks = np.array([mission_time_ns(float(t)) for t in longest["t"]], dtype=np.int64)
-        msgs += tick_messages(ch, mission, colors, ticks, sim.states, view)
+        msgs += tick_messages(ch, mission, colors, ticks, sim.states, view, worlds)
     for t, level, text, who in sim.log:
         ns = mission_time_ns(t)
         msgs.append(

@@ -6,6 +6,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from ntgdsl.mission.polygon import piece_distance
+from ntgdsl.mission.zones import AnyZone, PolygonZone, Zone
 from ntgdsl.transcription.bspline import SplineBasis
 from ntgdsl.transcription.discretization import Discretization
 from ntgdsl.transcription.terms.base import REFINE, Linearization, StepBox, Term, segment_rows, segment_time
@@ -27,6 +29,11 @@ def _grid(basis: SplineBasis, M: int, refined: bool) -> tuple[np.ndarray, np.nda
     return out
 
 
+def _pieces(zone: AnyZone) -> list[np.ndarray | None]:
+    """What a zone's rows keep out of: a disc once (None), a polygon's convex pieces."""
+    return list(zone.pieces) if isinstance(zone, PolygonZone) else [None]
+
+
 class KeepOutTerm(Term):
     r"""``R_z + kappa T_g - |p_g(tau_q) - z| <= 0`` at M samples tau_q of every segment g.
 
@@ -40,6 +47,12 @@ class KeepOutTerm(Term):
     point it cannot move. The linearization is the half-plane tangent to the
     inflated circle through the current point's direction (a convex inner
     approximation). A parked robot sits at tau = 1 of its last segment, a sample.
+
+    A polygon zone has one row per sample and convex piece (:attr:`ntgdsl.mission.zones.PolygonZone.pieces`, which
+    cover it exactly): ``r_S + kappa T_g - sd_k(p) <= 0`` with sd_k the signed distance to piece k, a convex function
+    of the position, so the row is concave and its linearization (the half-plane through the nearest point of the
+    piece, or along the nearest edge from inside) is again an inner approximation; sd_k is 1-Lipschitz, so the
+    sampling margin covers the times between samples as it does for a disc.
     """
 
     kind: str = "keep_out"
@@ -61,16 +74,22 @@ class KeepOutTerm(Term):
         p = tr.basis.n_coefficients
         self._blocks = [B for _, _, B in grids]
         self._Bs = np.concatenate(self._blocks) if G else np.zeros((0, p))  # basis values at every sample
-        # row id = sample * Z + zone
-        Z = len(zones)
+        # what a row keeps out of: a disc zone, or one convex piece of a polygon zone; row id = sample * Z + item
+        items = [(zi, None) if isinstance(zn, Zone) else (zi, pc) for zi, zn in enumerate(zones) for pc in _pieces(zn)]
+        Z = len(items)
         self._Z = Z
+        self._pieces = [pc for _, pc in items]
         self.g = np.repeat(g_s, Z)
-        self.z = np.tile(np.arange(Z), Ks)
+        self.item = np.tile(np.arange(Z), Ks)
+        self.z = np.array([zi for zi, _ in items], dtype=int)[self.item] if Z else np.zeros(0, int)
+        self.disc = np.array([pc is None for _, pc in items], dtype=bool)[self.item] if Z else np.zeros(0, bool)
         self.tau = np.repeat(tau_s, Z)
-        self.center = np.array([zn.center for zn in zones]).reshape(-1, 2)
+        self.center = np.array([zones[zi].disc()[0] for zi, _ in items]).reshape(-1, 2)
         # each robot keeps its own safety radius r_S from the zone boundary
         r_s = np.array([tr.mission.robots[s.robot_index].safety_radius for s in tr.timeline.segments])
-        self.R = np.array([zn.radius for zn in zones])[self.z] + r_s[self.g]
+        radius = np.array([zones[zi].radius if pc is None else 0.0 for zi, pc in items])  # type: ignore[union-attr]
+        self.r_s = r_s[self.g] if G else np.zeros(0)
+        self.R = radius[self.item] + self.r_s if Z else np.zeros(0)
         speed = tr.speed[[s.robot_index for s in tr.timeline.segments]] if G else np.zeros(0)
         self.kappa = speed[self.g] * np.repeat(half_gap, Z) if G else np.zeros(0)
         self.ids = np.arange(len(self.g))
@@ -86,12 +105,19 @@ class KeepOutTerm(Term):
         return self._last_positions[1]
 
     def _geom(self, v: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        g, z = self.g[ids], self.z[ids]
-        d = self._positions(v)[ids // self._Z] - self.center[z]
+        """(segment, ids, value, outward unit normal at the position) of rows ``ids`` at v."""
+        g, item = self.g[ids], self.item[ids]
+        pos = self._positions(v)[ids // self._Z]
+        d = pos - self.center[item]
         dist = np.hypot(d[:, 0], d[:, 1])
         T = v[self.tr.layout.T_slice][g]
         val = self.R[ids] + self.kappa[ids] * T - dist
         nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
+        for k in np.unique(item[~self.disc[ids]]):  # polygon pieces: their signed distance and its gradient
+            on = np.flatnonzero(item == k)
+            sd, grad = piece_distance(pos[on], self._pieces[k])  # type: ignore[arg-type]
+            val[on] = self.R[ids[on]] + self.kappa[ids[on]] * T[on] - sd
+            nrm[on] = grad
         return g, ids, val, nrm
 
     def values(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -109,9 +135,14 @@ class KeepOutTerm(Term):
         s = self.tr.timeline.segments[self.g[row_id]]
         zone = self.tr.mission.zones[self.z[row_id]]
         t = float(segment_time(self.tr, v, s.gid, self.tau[row_id]))
-        r_s = self.R[row_id] - zone.radius
+        r_s = float(self.r_s[row_id])
         margin = self.kappa[row_id] * v[self.tr.layout.T_slice][s.gid]
         dist = self.R[row_id] + margin - value
+        if isinstance(zone, PolygonZone):
+            return (
+                f"keep-out: {s.robot} in {s.name} at t = {t:.2f} s: {dist:.3g} m from zone '{zone.name}' (a polygon; "
+                f"negative: inside) < safety_radius {r_s:g} m + {margin:.2g} m sampling margin"
+            )
         return (
             f"keep-out: {s.robot} in {s.name} at t = {t:.2f} s: {dist:.3g} m from the centre of zone "
             f"'{zone.name}' < radius {zone.radius:g} m + safety_radius {r_s:g} m + {margin:.2g} m sampling margin"

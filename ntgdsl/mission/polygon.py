@@ -1,0 +1,191 @@
+"""The geometry of a polygon keep-out zone: its validity, its convex pieces and its signed distance.
+
+A polygon is a list of vertices [m], in either orientation, closed implicitly (the last vertex joins the first). It
+must be *simple*: at least three vertices, no two consecutive ones equal, a non-zero area, and no two edges that
+cross or touch other than consecutive ones at their shared vertex (:func:`polygon_problems` names the edges).
+Non-convex polygons are allowed: :func:`convex_pieces` splits one into convex pieces (shapely's constrained
+Delaunay triangles, merged two at a time while the union stays convex, as Hertel and Mehlhorn do), which cover it
+exactly, so a point is at least r from the polygon if and only if it is at least r from every piece. The signed
+distance to a convex piece is a convex function of the point, which makes each piece's keep-out row concave in the
+position and its linearization an inner approximation (:class:`~ntgdsl.transcription.terms.polygon_keep_out`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import shapely
+
+Points = np.ndarray | Sequence[Sequence[float]]
+"""Points [m] as an (n, 2) array or a list of [x, y]."""
+
+AREA_TOL = 1e-9
+"""Relative area below which a polygon (or a merge of two pieces) counts as degenerate (or as convex)."""
+
+
+def _edges(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end vertex of every edge (edge i runs from vertex i to vertex i + 1, the last back to 0)."""
+    return v, np.roll(v, -1, axis=0)
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The z component of (a - o) x (b - o), elementwise."""
+    return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (b[..., 0] - o[..., 0])
+
+
+def _segments_meet(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray, tol: float) -> bool:
+    """Whether the segments p1-p2 and q1-q2 [m] cross or touch (within ``tol`` [m^2] of a cross product)."""
+    d1, d2 = float(_cross(q1, q2, p1)), float(_cross(q1, q2, p2))
+    d3, d4 = float(_cross(p1, p2, q1)), float(_cross(p1, p2, q2))
+    if ((d1 > tol and d2 < -tol) or (d1 < -tol and d2 > tol)) and (
+        (d3 > tol and d4 < -tol) or (d3 < -tol and d4 > tol)
+    ):
+        return True
+
+    def on(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: float) -> bool:  # c on segment a-b, given collinear
+        return (
+            abs(d) <= tol
+            and bool(np.all(np.minimum(a, b) - 1e-12 <= c))
+            and bool(np.all(c <= np.maximum(a, b) + 1e-12))
+        )
+
+    return on(q1, q2, p1, d1) or on(q1, q2, p2, d2) or on(p1, p2, q1, d3) or on(p1, p2, q2, d4)
+
+
+def _xy(p: np.ndarray) -> str:
+    return f"[{p[0]:g}, {p[1]:g}]"
+
+
+def polygon_problems(vertices: Points) -> list[str]:
+    """What makes ``vertices`` [m] no simple polygon, each as a message (empty: a valid one).
+
+    Names the vertices (0-based, as the file lists them) or the two edges (edge i joins vertex i to vertex i + 1,
+    the last one back to vertex 0) at fault."""
+    v = np.asarray(vertices, dtype=float).reshape(-1, 2)
+    n = len(v)
+    if n < 3:
+        return [f"needs at least 3 vertices [x, y], got {n}"]
+    if not np.all(np.isfinite(v)):
+        return ["every vertex must be finite"]
+    a, b = _edges(v)
+    size = float(np.ptp(v, axis=0).max())
+    for i in np.flatnonzero(np.all(np.abs(a - b) <= 1e-12 * max(size, 1.0), axis=1)).tolist():
+        return [f"vertices {i} and {(i + 1) % n} are the same point {_xy(v[i])}: an edge of zero length"]
+    tol = 1e-12 * max(size, 1.0) ** 2
+    for i in range(n):
+        for j in range(i + 1, n):
+            if j == i + 1 or (i == 0 and j == n - 1):
+                continue  # consecutive edges share a vertex
+            if _segments_meet(a[i], b[i], a[j], b[j], tol):
+                return [
+                    f"is not simple: edge {i} ({_xy(a[i])} -> {_xy(b[i])}) meets edge {j} ({_xy(a[j])} -> {_xy(b[j])})"
+                ]
+    area = 0.5 * abs(float(np.sum(_cross(np.zeros(2), a, b))))
+    if area <= AREA_TOL * max(size, 1.0) ** 2:
+        return [f"has no area ({area:.3g} m^2): its vertices lie on one line"]
+    return []
+
+
+def counter_clockwise(vertices: Points) -> np.ndarray:
+    """The vertices (n, 2) [m] in counter-clockwise order."""
+    v = np.asarray(vertices, dtype=float).reshape(-1, 2)
+    a, b = _edges(v)
+    return v if float(np.sum(_cross(np.zeros(2), a, b))) > 0 else v[::-1].copy()
+
+
+def _is_convex(ring: np.ndarray) -> bool:
+    """Whether the counter-clockwise ring (n, 2) turns left (or goes straight) at every vertex."""
+    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+    turn = _cross(prev, ring, nxt)
+    scale = float(np.ptp(ring, axis=0).max()) ** 2
+    return bool(np.all(turn >= -1e-12 * scale))
+
+
+def _ring(geom: shapely.Polygon) -> np.ndarray:
+    """The exterior of a polygon as a counter-clockwise (n, 2) array (no closing repeat), collinear points removed."""
+    ring = counter_clockwise(np.asarray(geom.exterior.coords)[:-1])
+    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+    scale = float(np.ptp(ring, axis=0).max()) ** 2
+    keep = np.abs(_cross(prev, ring, nxt)) > 1e-12 * scale
+    return ring[keep]
+
+
+def convex_pieces(vertices: Points) -> list[np.ndarray]:
+    """Convex pieces that cover the simple polygon ``vertices`` [m] exactly, each (k, 2) counter-clockwise.
+
+    A convex polygon is its own piece. Otherwise its constrained Delaunay triangles are merged two at a time, along
+    a shared edge, while the merge stays convex (a merge is kept if its area equals its hull's): an L-shaped
+    building of 6 vertices becomes 2 convex quadrilaterals."""
+    ring = counter_clockwise(vertices)
+    if _is_convex(ring):
+        return [ring]
+    poly = shapely.Polygon(ring)
+    pieces = [shapely.Polygon(_ring(t)) for t in shapely.get_parts(shapely.constrained_delaunay_triangles(poly))]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(pieces)):
+            for j in range(i + 1, len(pieces)):
+                shared = pieces[i].boundary.intersection(pieces[j].boundary)
+                if shared.length <= 0.0:
+                    continue
+                union = shapely.union(pieces[i], pieces[j])
+                if isinstance(union, shapely.Polygon) and union.convex_hull.area - union.area <= AREA_TOL * union.area:
+                    pieces[i] = shapely.Polygon(_ring(union))
+                    del pieces[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return [_ring(p) for p in pieces]
+
+
+def piece_distance(xy: np.ndarray, piece: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance [m] of points ``xy`` (k, 2) [m] to the convex counter-clockwise polygon ``piece`` (negative
+    inside), and its gradient (k, 2): the unit vector from the nearest point of the piece (inside: the outward
+    normal of the nearest edge)."""
+    a, b = _edges(piece)
+    e = b - a
+    length = np.hypot(e[:, 0], e[:, 1])
+    normal = np.stack([e[:, 1], -e[:, 0]], axis=1) / length[:, None]  # outward for a counter-clockwise ring
+    side = np.einsum("kea,ea->ke", xy[:, None, :] - a, normal)  # signed distance to each edge's line
+    inside = side.max(axis=1) <= 0.0
+    # outside: the nearest point on each edge (segment), the closest of them
+    s = np.clip(np.einsum("kea,ea->ke", xy[:, None, :] - a, e) / length**2, 0.0, 1.0)
+    near = a[None, :, :] + s[..., None] * e[None, :, :]
+    off = xy[:, None, :] - near
+    dist = np.hypot(off[..., 0], off[..., 1])
+    k = np.argmin(dist, axis=1)
+    rows = np.arange(len(xy))
+    d_out = dist[rows, k]
+    g_out = off[rows, k] / np.maximum(d_out, 1e-300)[:, None]
+    e_in = np.argmax(side, axis=1)
+    sd = np.where(inside, side[rows, e_in], d_out)
+    grad = np.where(inside[:, None], normal[e_in], g_out)
+    return sd, grad
+
+
+def signed_distance(xy: np.ndarray, vertices: Points) -> np.ndarray:
+    """Signed distance [m] of points ``xy`` (k, 2) [m] to the polygon ``vertices`` (negative inside), by shapely."""
+    poly = shapely.Polygon(counter_clockwise(vertices))
+    pts = shapely.points(np.asarray(xy, dtype=float).reshape(-1, 2))
+    d = shapely.distance(poly.exterior, pts)
+    return np.where(shapely.contains(poly, pts), -d, d)
+
+
+def bounding_disc(vertices: Points) -> tuple[tuple[float, float], float]:
+    """A disc (centre [m], radius [m]) that holds the polygon: centred on its vertices' bounding box."""
+    v = np.asarray(vertices, dtype=float).reshape(-1, 2)
+    c = (v.min(axis=0) + v.max(axis=0)) / 2
+    return (float(c[0]), float(c[1])), float(np.hypot(*(v - c).T).max())
+
+
+__all__ = [
+    "bounding_disc",
+    "convex_pieces",
+    "counter_clockwise",
+    "piece_distance",
+    "polygon_problems",
+    "signed_distance",
+]
