@@ -13,6 +13,8 @@ position and its linearization an inner approximation (:class:`~ntgdsl.transcrip
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 import shapely
@@ -62,6 +64,20 @@ def polygon_problems(vertices: Points) -> list[str]:
 
     Names the vertices (0-based, as the file lists them) or the two edges (edge i joins vertex i to vertex i + 1,
     the last one back to vertex 0) at fault."""
+    try:
+        key = tuple((float(x), float(y)) for x, y in np.asarray(vertices, dtype=float).reshape(-1, 2))
+    except (TypeError, ValueError):
+        return ["expected a list of vertices [[x, y], ...]"]
+    return list(_problems(key))
+
+
+@lru_cache(maxsize=256)
+def _problems(vertices: tuple[tuple[float, float], ...]) -> tuple[str, ...]:
+    return tuple(_find_problems(vertices))
+
+
+def _find_problems(vertices: Points) -> list[str]:
+    """:func:`polygon_problems`, uncached."""
     v = np.asarray(vertices, dtype=float).reshape(-1, 2)
     n = len(v)
     if n < 3:
@@ -141,29 +157,58 @@ def convex_pieces(vertices: Points) -> list[np.ndarray]:
     return [_ring(p) for p in pieces]
 
 
-def piece_distance(xy: np.ndarray, piece: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Signed distance [m] of points ``xy`` (k, 2) [m] to the convex counter-clockwise polygon ``piece`` (negative
-    inside), and its gradient (k, 2): the unit vector from the nearest point of the piece (inside: the outward
-    normal of the nearest edge)."""
-    a, b = _edges(piece)
-    e = b - a
-    length = np.hypot(e[:, 0], e[:, 1])
-    normal = np.stack([e[:, 1], -e[:, 0]], axis=1) / length[:, None]  # outward for a counter-clockwise ring
-    side = np.einsum("kea,ea->ke", xy[:, None, :] - a, normal)  # signed distance to each edge's line
+class Pieces(NamedTuple):
+    """Convex pieces as padded edge arrays (P pieces, E edges each; a piece of fewer edges repeats its last edge,
+    which changes neither its nearest point nor its inside test): start a, direction e, squared length, outward unit
+    normal."""
+
+    a: np.ndarray
+    e: np.ndarray
+    length2: np.ndarray
+    normal: np.ndarray
+
+
+def padded_pieces(pieces: Sequence[np.ndarray]) -> Pieces:
+    """:class:`Pieces` of convex counter-clockwise polygons (each (k, 2) [m])."""
+    E = max((len(p) for p in pieces), default=3)
+    a = np.zeros((len(pieces), E, 2))
+    e = np.zeros((len(pieces), E, 2))
+    for i, p in enumerate(pieces):
+        start, end = _edges(np.asarray(p, dtype=float))
+        pad = E - len(p)
+        a[i] = np.vstack([start, np.repeat(start[-1:], pad, axis=0)])
+        e[i] = np.vstack([end - start, np.repeat((end - start)[-1:], pad, axis=0)])
+    length2 = np.einsum("pea,pea->pe", e, e)
+    normal = np.stack([e[..., 1], -e[..., 0]], axis=-1) / np.sqrt(length2)[..., None]  # outward: counter-clockwise
+    return Pieces(a, e, length2, normal)
+
+
+def pieces_distance(xy: np.ndarray, pieces: Pieces, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance [m] of each point ``xy[i]`` (k, 2) [m] to its convex piece ``which[i]`` (negative inside),
+    and its gradient (k, 2): the unit vector from the nearest point of the piece (inside: the outward normal of the
+    nearest edge). One pass over every point, whatever its piece."""
+    a, e, n = pieces.a[which], pieces.e[which], pieces.normal[which]
+    rel = xy[:, None, :] - a  # (k, E, 2)
+    side = np.einsum("kea,kea->ke", rel, n)  # signed distance to each edge's line
     inside = side.max(axis=1) <= 0.0
     # outside: the nearest point on each edge (segment), the closest of them
-    s = np.clip(np.einsum("kea,ea->ke", xy[:, None, :] - a, e) / length**2, 0.0, 1.0)
-    near = a[None, :, :] + s[..., None] * e[None, :, :]
-    off = xy[:, None, :] - near
+    s = np.clip(np.einsum("kea,kea->ke", rel, e) / pieces.length2[which], 0.0, 1.0)
+    off = rel - s[..., None] * e
     dist = np.hypot(off[..., 0], off[..., 1])
-    k = np.argmin(dist, axis=1)
     rows = np.arange(len(xy))
+    k = np.argmin(dist, axis=1)
     d_out = dist[rows, k]
     g_out = off[rows, k] / np.maximum(d_out, 1e-300)[:, None]
     e_in = np.argmax(side, axis=1)
     sd = np.where(inside, side[rows, e_in], d_out)
-    grad = np.where(inside[:, None], normal[e_in], g_out)
+    grad = np.where(inside[:, None], n[rows, e_in], g_out)
     return sd, grad
+
+
+def piece_distance(xy: np.ndarray, piece: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pieces_distance` of points ``xy`` (k, 2) [m] to one convex counter-clockwise polygon ``piece``."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    return pieces_distance(xy, padded_pieces([piece]), np.zeros(len(xy), dtype=int))
 
 
 def signed_distance(xy: np.ndarray, vertices: Points) -> np.ndarray:
@@ -185,7 +230,10 @@ __all__ = [
     "bounding_disc",
     "convex_pieces",
     "counter_clockwise",
+    "Pieces",
+    "padded_pieces",
     "piece_distance",
+    "pieces_distance",
     "polygon_problems",
     "signed_distance",
 ]

@@ -6,7 +6,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ntgdsl.mission.polygon import piece_distance
+from ntgdsl.mission.polygon import padded_pieces, pieces_distance
 from ntgdsl.mission.zones import AnyZone, PolygonZone, Zone
 from ntgdsl.transcription.bspline import SplineBasis
 from ntgdsl.transcription.discretization import Discretization
@@ -78,7 +78,9 @@ class KeepOutTerm(Term):
         items = [(zi, None) if isinstance(zn, Zone) else (zi, pc) for zi, zn in enumerate(zones) for pc in _pieces(zn)]
         Z = len(items)
         self._Z = Z
-        self._pieces = [pc for _, pc in items]
+        polys = [pc for _, pc in items if pc is not None]
+        self._padded = padded_pieces(polys)  # every convex piece's edges, in one array
+        self._piece_of = np.cumsum([pc is not None for _, pc in items]) - 1  # item -> its piece (polygon items)
         self.g = np.repeat(g_s, Z)
         self.item = np.tile(np.arange(Z), Ks)
         self.z = np.array([zi for zi, _ in items], dtype=int)[self.item] if Z else np.zeros(0, int)
@@ -113,9 +115,9 @@ class KeepOutTerm(Term):
         T = v[self.tr.layout.T_slice][g]
         val = self.R[ids] + self.kappa[ids] * T - dist
         nrm = np.where(dist[:, None] > 1e-12, d / np.maximum(dist, 1e-12)[:, None], np.array([1.0, 0.0]))
-        for k in np.unique(item[~self.disc[ids]]):  # polygon pieces: their signed distance and its gradient
-            on = np.flatnonzero(item == k)
-            sd, grad = piece_distance(pos[on], self._pieces[k])  # type: ignore[arg-type]
+        on = np.flatnonzero(~self.disc[ids])  # polygon pieces: their signed distance and its gradient
+        if len(on):
+            sd, grad = pieces_distance(pos[on], self._padded, self._piece_of[item[on]])
             val[on] = self.R[ids[on]] + self.kappa[ids[on]] * T[on] - sd
             nrm[on] = grad
         return g, ids, val, nrm
