@@ -5,11 +5,12 @@ Usage: python benchmarks/gallery.py [--viewer ../shared/viewer] [--out docs/gall
 
 Per mission (default every ``missions/*.toml``): solve it, write its MCAP log and the layout ``ntg layout`` builds
 from the log, and take the headless viewer's pictures (``shot.sh``: Foxglove Studio 1.48 in chromium) at the plan's
-start, middle and end, at the viewer's 1600 x 1000 px (downscaled, the labels lost letters). Then one live view
-(``live_shot.sh``): ``ntg simulate --live`` of the pop-up threat, two pictures on one connection, which must differ
-(the scene moves). Writes the pictures to ``--out`` and the page ``docs/gallery.md``. Exits 1 if a picture's page
-logged a console error (the count ``shot.sh`` prints), a shot failed, or the live view's two pictures are the same;
-the page is written either way, so what failed can be looked at.
+start, middle and end, at the viewer's 1600 x 1000 px (downscaled, the labels lost letters). Then two live views
+(``live_shot.sh``): ``ntg solve --live`` of the paper mission and ``ntg simulate --live`` of the pop-up threat, each
+two pictures on one connection, which must differ (the scene moves). Writes the pictures to ``--out`` and the page
+``docs/gallery.md``. Exits 1 if a picture's page logged a console error (the count ``shot.sh`` prints), a shot
+failed, or a live view's two pictures are the same; the page is written either way, so what failed can be looked
+at.
 
 Needs the viewer set up once (``../shared/viewer/setup.sh``, about a minute); takes about 45 s a picture (two at a
 time with ``--jobs 2``).

@@ -21,9 +21,10 @@ import numpy as np
 
 VIEW_PIXELS = 900.0
 """Height [px] of the 3D panel the placement assumes (the layout's map panel in a 1000 px high window)."""
-FONT_PX = 16.0
+FONT_PX = 18.0
 """Font size of every map label [px] (the scene's ``font_size``, scale invariant): at 14 px the headless viewer's
-WebGL text lost strokes ("base" read "baso" where a label fell between pixels)."""
+WebGL text lost strokes where a label fell between pixels ("base" read "baso"), at 16 px still in one label of the
+gallery ("keep" read "kcop"), at 18 px in none."""
 CHAR_PX = 0.6 * FONT_PX
 """Advance of one character [px] of the viewers' (monospace) label font at :data:`FONT_PX`: 0.6 em."""
 PAD_PX = 3.0
