@@ -72,8 +72,9 @@ def _disc(
 
 
 LABEL_Z = 6.0
-"""Height [m] of the targets' and bases' labels: above the robots' separation discs (0.5-1 m) and markers, which
-pass under them (at the discs' height a disc drawn after a label dimmed its letters)."""
+"""Height [m] of the targets', bases' and robots' labels: above the robots' separation discs (0.5-1 m), markers
+and the zones' cylinders (0-4 m), which pass under them (at a disc's or a zone's top a fill drawn after a label
+dimmed its letters)."""
 
 
 def _text(x: float, y: float, z: float, text: str, color: dict[str, float], size: float = FONT_PX) -> dict[str, Any]:
@@ -399,7 +400,7 @@ def robot_marker(
         f"robot/{robot}",
         spheres=[{"pose": _pose(x, y, 2.0), "size": {"x": 4.0, "y": 4.0, "z": 4.0}, "color": _rgba(color)}],
         cylinders=cyl,
-        texts=[_text(label[0], label[1], 4.0, robot, _rgba(label_color(color)))],
+        texts=[_text(label[0], label[1], LABEL_Z, robot, _rgba(label_color(color)))],
         metadata=[{"key": "segment", "value": segment}, {"key": "speed", "value": f"{speed:.3f} m/s"}],
     )
 
