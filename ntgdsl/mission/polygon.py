@@ -7,7 +7,7 @@ Non-convex polygons are allowed: :func:`convex_pieces` splits one into convex pi
 Delaunay triangles, merged two at a time while the union stays convex, as Hertel and Mehlhorn do), which cover it
 exactly, so a point is at least r from the polygon if and only if it is at least r from every piece. The signed
 distance to a convex piece is a convex function of the point, which makes each piece's keep-out row concave in the
-position and its linearization an inner approximation (:class:`~ntgdsl.transcription.terms.polygon_keep_out`).
+position and its linearization an inner approximation (:class:`~ntgdsl.transcription.terms.keep_out.KeepOutTerm`).
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@
 Both kinds answer the same questions, so what only needs the zone's geometry never asks which it is:
 :meth:`Zone.clearance` (the signed distance of points from the zone, negative inside), :meth:`Zone.disc` (a disc
 that holds it, for heuristics such as the first guess's detours and the viewers' framing) and :meth:`Zone.label_at`
-(where its name is drawn). The transcription keeps robots out of discs and polygons with terms of their own
-(:mod:`ntgdsl.transcription.terms.keep_out`, :mod:`ntgdsl.transcription.terms.polygon_keep_out`).
+(where its name is drawn). The transcription keeps robots out of both in one term
+(:mod:`ntgdsl.transcription.terms.keep_out`: a row per sample and disc, or per sample and convex piece of a polygon).
 """
 
 from __future__ import annotations
@@ -77,15 +77,6 @@ class Zone(Table):
         """Where the zone's name is drawn [m]: its centre."""
         return float(self.center[0]), float(self.center[1])
 
-    def outline(self, n: int = 64) -> np.ndarray:
-        """The zone's boundary as a closed polyline (n + 1, 2) [m]."""
-        a = np.linspace(0.0, 2.0 * np.pi, n + 1)
-        return np.stack([self.center[0] + self.radius * np.cos(a), self.center[1] + self.radius * np.sin(a)], axis=1)
-
-    def describe(self) -> str:
-        """The zone's shape in words, for messages."""
-        return f"radius {self.radius:g} m"
-
 
 class PolygonZone(Table):
     """A ``[[zones]]`` entry with ``polygon``: a keep-out polygon, simple, in either orientation, non-convex allowed
@@ -139,13 +130,9 @@ class PolygonZone(Table):
         c = best.mean(axis=0)
         return float(c[0]), float(c[1])
 
-    def outline(self, n: int = 64) -> np.ndarray:
-        """The zone's boundary as a closed polyline (vertices + 1, 2) [m]."""
+    def outline(self) -> np.ndarray:
+        """The polygon's boundary as a closed polyline (vertices + 1, 2) [m]."""
         return np.vstack([self.vertices, self.vertices[:1]])
-
-    def describe(self) -> str:
-        """The zone's shape in words, for messages."""
-        return f"polygon of {len(self.polygon)} vertices"
 
 
 def _zone_kind(table: Any) -> str:
