@@ -42,6 +42,7 @@ nav:
   - Batches and clusters: batch.md
   - The Python API: python-api.md
   - Logs, live view, exports: logs.md
+  - On the map, and out to robots: maps.md
   - Gallery: gallery.md
   - Architecture: architecture.md
   - Benchmarks: benchmarks.md

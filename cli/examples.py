@@ -51,7 +51,7 @@ def examples_command(
         error(f"--copy {copy}: not a folder")
         raise typer.Exit(EXIT_BAD_INPUT)
     written = copy_examples(copy)
-    kept = len(found) + len(list(copy.glob("events/*.toml"))) - len(written)
+    kept = len(found) + len(list(copy.glob("*.geojson"))) + len(list(copy.glob("events/*.toml"))) - len(written)
     out.print(f"wrote {len(written)} files to {copy}" + (f" ({kept} already there, kept)" if kept > 0 else ""))
     for path in written:
         out.print(f"  {path}")

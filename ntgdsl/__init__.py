@@ -64,7 +64,7 @@ _EXPORTS: dict[str, str] = {
     "plot_solution": "ntgdsl.plot.picture",
     "read_mcap": "ntgdsl.io.mcap_.reader",
     "replan": "ntgdsl.replanning.replan",
-    "sample_log": "ntgdsl.io.export",
+    "sample_log": "ntgdsl.io.export.table",
     "simulate": "ntgdsl.replanning.simulate",
     "solve": "ntgdsl.solve",
     "solve_distributed": "ntgdsl.distributed.planner",

@@ -1,14 +1,15 @@
 """Files that appear whole or not at all: written under a temporary name next to the target, then renamed.
 
-Used for every file ntg writes for later reading (MCAP logs, the comparison report and its figures),
-so an interrupted run never leaves a truncated file under the final name, and a failed rewrite
-leaves the previous file as it was.
+Used for every file ntg writes for later reading (MCAP logs, the comparison report and its figures, exports) and
+every folder (:func:`atomic_dir`: a rosbag2 bag, QGroundControl plans), so an interrupted run never leaves a
+truncated file under the final name, and a failed rewrite leaves the previous file as it was.
 """
 
 from __future__ import annotations
 
 import os
 import secrets
+import shutil
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -44,3 +45,36 @@ def atomic_file(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
     finally:
         if not done:
             tmp.unlink(missing_ok=True)
+
+
+@contextmanager
+def atomic_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """A new folder that becomes ``path`` when the ``with`` block ends without an exception.
+
+    The block is given a path of the same name inside a hidden temporary folder next to ``path``, which does not
+    exist yet (tools such as rosbag2 writers create their own folder, and name their files after it). A folder of
+    that name already there is replaced whole (moved aside, then removed once the new one is in place); on any
+    exception the partial folder is removed and ``path`` is left as it was.
+
+    Raises
+    ------
+    OSError
+        The folder cannot be made or renamed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    work = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    work.mkdir()
+    try:
+        yield work / path.name
+        old = work / ".old"
+        if path.exists():
+            os.replace(path, old)
+        try:
+            os.replace(work / path.name, path)
+        except OSError:
+            if old.exists():
+                os.replace(old, path)  # the folder as it was
+            raise
+    finally:
+        shutil.rmtree(work, ignore_errors=True)

@@ -397,6 +397,30 @@ def scene_update() -> Schema:
     )
 
 
+def location_fix() -> Schema:
+    """foxglove.LocationFix."""
+    covariance = {
+        **_array(_num("Covariance entry"), "Position covariance (m^2), East-North-Up, row-major"),
+        "minItems": 9,
+    }
+    kinds = [("UNKNOWN", 0, "Unknown"), ("APPROXIMATED", 1, "Approximated"), ("DIAGONAL_KNOWN", 2, "Per-axis")]
+    return _obj(
+        "foxglove.LocationFix",
+        "A navigation satellite fix for any Global Navigation Satellite System",
+        {
+            "timestamp": time_schema("Timestamp of the message"),
+            "frame_id": _str("Frame for the sensor (the fix is at the origin of the frame)"),
+            "latitude": _num("Latitude in degrees"),
+            "longitude": _num("Longitude in degrees"),
+            "altitude": _num("Altitude in meters"),
+            "position_covariance": {**covariance, "maxItems": 9},
+            "position_covariance_type": _enum(
+                "foxglove.PositionCovarianceType", "Type of position_covariance", [*kinds, ("KNOWN", 3, "Known")]
+            ),
+        },
+    )
+
+
 def log() -> Schema:
     """foxglove.Log."""
     return _obj(
@@ -433,6 +457,7 @@ _BUILDERS = {
     "foxglove.FrameTransforms": frame_transforms,
     "foxglove.KeyValuePair": key_value_pair,
     "foxglove.LinePrimitive": line_primitive,
+    "foxglove.LocationFix": location_fix,
     "foxglove.Log": log,
     "foxglove.ModelPrimitive": model_primitive,
     "foxglove.Point3": point3,

@@ -52,7 +52,8 @@ def summary(path: Path) -> str:
 
 
 def copy_examples(folder: str | os.PathLike[str], overwrite: bool = False) -> list[Path]:
-    """Copy every example mission and the events files into ``folder`` (made if needed); the files written.
+    """Copy every example mission, the files they read (GeoJSON zones) and the events files into ``folder`` (made
+    if needed); the files written.
 
     A file already there is kept unless ``overwrite``: the list says what was written. Each file is written next to
     its place and then renamed, so no half-written mission is left behind.
@@ -60,7 +61,8 @@ def copy_examples(folder: str | os.PathLike[str], overwrite: bool = False) -> li
     target = Path(folder)
     source = examples_dir()
     written = []
-    for path in [*examples().values(), *sorted((source / EVENTS).glob("*.toml"))]:
+    data = sorted(source.glob("*.geojson"))
+    for path in [*examples().values(), *data, *sorted((source / EVENTS).glob("*.toml"))]:
         dest = target / path.relative_to(source)
         if dest.exists() and not overwrite:
             continue

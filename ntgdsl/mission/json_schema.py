@@ -81,14 +81,40 @@ def _dispatch(defs: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+GEO_POINT = {"$ref": "#/$defs/GeoPoint"}
+GEOJSON_ZONES: dict[str, Any] = {
+    "type": "object",
+    "description": "Keep-out polygons from a GeoJSON file (a path relative to the mission file): every Polygon and "
+    "MultiPolygon feature, named by its 'name' property. Needs [mission] origin.",
+    "properties": {"geojson": {"type": "string", "description": "A .geojson file (RFC 7946, lon/lat)."}},
+    "required": ["geojson"],
+    "additionalProperties": False,
+}
+
+
+def _geographic(schema: dict[str, Any]) -> None:
+    """Positions as ``[x, y]`` or ``{ lat, lon }`` (:mod:`ntgdsl.mission.geo`), and ``[[zones]] geojson = ...``."""
+    defs = schema["$defs"]
+    slots = [(cls.__name__, "start") for cls in ROBOT_CLASSES.values()] + [("Target", "position"), ("Zone", "center")]
+    for model, key in slots:
+        prop = defs[model]["properties"][key]
+        defs[model]["properties"][key] = {"description": prop.get("description", ""), "anyOf": [prop, GEO_POINT]}
+    vertices = defs["PolygonZone"]["properties"]["polygon"]
+    vertices["items"] = {"anyOf": [vertices["items"], GEO_POINT]}
+    zones = schema["properties"]["zones"]
+    zones["items"] = {"anyOf": [zones["items"], GEOJSON_ZONES]}
+
+
 def mission_json_schema() -> dict[str, Any]:
-    """The JSON Schema of a mission file (draft 2020-12), with :data:`BOUNDS` and the ``dynamics`` dispatch."""
+    """The JSON Schema of a mission file (draft 2020-12), with :data:`BOUNDS`, the ``dynamics`` dispatch and the
+    geographic forms of positions and zones."""
     schema = copy.deepcopy(Mission.model_json_schema(mode="validation"))
     defs = schema["$defs"]
     for model, keys in BOUNDS.items():
         for key, bound in keys.items():
             _bound(defs[model]["properties"][key], bound)
     schema["properties"]["robots"]["items"] = _dispatch(defs)
+    _geographic(schema)
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     return schema
 

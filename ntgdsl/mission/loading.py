@@ -24,6 +24,8 @@ from pydantic import BaseModel, ValidationError
 from ntgdsl.errors import MissionError, Problem
 from ntgdsl.mission.checks import mission_problems, validate_mission
 from ntgdsl.mission.examples import close_examples
+from ntgdsl.mission.geo import resolve_positions
+from ntgdsl.mission.geojson_zones import expand_geojson_zones
 from ntgdsl.mission.relations import ALLEN_RELATIONS, RELATION_ERROR
 from ntgdsl.mission.schema import DEFAULT_DYNAMICS, ROBOT_CLASSES, Mission, Robot
 from ntgdsl.mission.zones import PolygonZone, Zone
@@ -133,6 +135,11 @@ def mission_from_dict(data: dict[str, Any], source: str = "<dict>", text: str = 
     if "source" in data or "text" in data:
         bad = "source" if "source" in data else "text"
         raise MissionError(source, [Problem(bad, f"unknown key '{bad}' (valid: {', '.join(_keys(Mission))})")])
+    # a geographic mission's zone files and { lat, lon } positions, as local tables (ntgdsl.mission.geo)
+    data, zone_problems, expanded = expand_geojson_zones(data, _base_dir(source))
+    data, geo_problems = resolve_positions(data)
+    if zone_problems or geo_problems:
+        raise MissionError(source, zone_problems + geo_problems)
     try:
         mission = Mission.model_validate({**data, "source": source, "text": text})
     except ValidationError as e:
@@ -140,7 +147,14 @@ def mission_from_dict(data: dict[str, Any], source: str = "<dict>", text: str = 
         # report the cross-reference problems in the same pass where the type errors allow it
         raise MissionError(source, problems + _semantic_problems_despite(data, e.errors(), source)) from None
     validate_mission(mission)
+    if expanded:  # the mission as it stands (its zone files read): what a log stores can be read without them
+        mission = mission.model_copy(update={"text": mission.to_toml()})
     return mission
+
+
+def _base_dir(source: str) -> Path:
+    """The folder that paths in a mission are relative to: its file's, or the working directory."""
+    return Path(source).parent if source and not source.startswith("<") else Path.cwd()
 
 
 def _semantic_problems_despite(data: dict[str, Any], errors: list, source: str) -> list[Problem]:

@@ -24,6 +24,7 @@ from pydantic.json_schema import SkipJsonSchema
 
 from ntgdsl.mission.base import Table as _Model
 from ntgdsl.mission.base import Vec2
+from ntgdsl.mission.geo import GeoPoint
 from ntgdsl.mission.relations import Relation
 from ntgdsl.mission.settings import REFERENCE_LENGTH, CostWeights, SolverScales, SolverSettings, SplineSettings
 from ntgdsl.mission.toml_writer import mission_to_toml
@@ -40,6 +41,11 @@ class MissionHeader(_Model):
     )
     communication_range: float | None = Field(
         default=None, description="Maximum distance between any two robots at all times [m]; unset = none."
+    )
+    origin: GeoPoint | None = Field(
+        default=None,
+        description="Where the local frame's x = y = 0 is on the map ({ lat, lon } [deg], alt [m]): makes the mission "
+        "geographic, so positions may be written { lat = ..., lon = ... } and zones read from GeoJSON files.",
     )
     temporal_margin: float = Field(
         default=0.1,

@@ -8,6 +8,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tomllib
 from itertools import combinations, pairwise
 from pathlib import Path
 from typing import Any
@@ -77,7 +78,7 @@ def paper(tmp_path_factory: pytest.TempPathFactory) -> tuple[Solution, Path]:
 @pytest.mark.slow
 def test_every_message_validates_against_the_schema_stored_in_the_file(logged) -> None:
     """Every message of every channel validates against its channel's schema, read back from the file."""
-    _, path, _ = logged
+    sol, path, _ = logged
     checked: dict[str, type] = {}
     counts: dict[str, int] = {}
     for topic, name, schema, _, msg in iter_messages(path):
@@ -95,7 +96,7 @@ def test_every_message_validates_against_the_schema_stored_in_the_file(logged) -
         "foxglove.FrameTransforms",
         "foxglove.SceneUpdate",
         "foxglove.Log",
-    }
+    } | ({"foxglove.LocationFix"} if sol.mission.mission.origin is not None else set())
     assert all(counts.values())
 
 
@@ -231,7 +232,8 @@ def test_plan_message_is_exactly_the_solution_dict(logged) -> None:
 
 
 def test_channels_counts_and_tick_grid(logged) -> None:
-    """One state, transform and marker message per tick from 0 to the horizon inclusive; one per SQP iteration;
+    """One state, transform and marker message (and location, on the map) per tick from 0 to the horizon inclusive;
+    one per SQP iteration;
     on /log a summary, two lines per action and one per branch and bound node (disjunctive relations)."""
     sol, path, log = logged
     s = inspect_mcap(path)
@@ -247,6 +249,8 @@ def test_channels_counts_and_tick_grid(logged) -> None:
         "/solver/iterations": len(sol.result.history),
     }
     expected |= {f"/robots/{r.name}/state": len(ticks) for r in sol.mission.robots}
+    if sol.mission.mission.origin is not None:  # a geographic mission: every robot on the map too
+        expected |= {f"/robots/{r.name}/location": len(ticks) for r in sol.mission.robots}
     n_actions = sum(s_.kind == "action" for rp in sol.robots() for s_ in rp.segments)
     expected["/log"] = 1 + 2 * n_actions + (len(sol.search.nodes) if sol.search is not None else 0)
     assert counts == expected
@@ -294,7 +298,13 @@ def test_metadata_and_attachment(logged) -> None:
     md = log.metadata
     assert set(md) == {"mission", "solver", "result"}
     assert all(isinstance(v, str) for rec in md.values() for v in rec.values())
-    assert md["mission"]["toml"] == Path(sol.mission.source).read_text(encoding="utf-8")
+    source = Path(sol.mission.source).read_text(encoding="utf-8")
+    if any("geojson" in z for z in tomllib.loads(source).get("zones", [])):
+        # zones read from files: the log holds the mission as loaded, which reads back without them
+        assert md["mission"]["toml"] == sol.mission.to_toml() and "geojson" not in md["mission"]["toml"]
+        assert loads_mission(md["mission"]["toml"]) == sol.mission
+    else:
+        assert md["mission"]["toml"] == source
     assert md["mission"]["name"] == sol.mission.name
     for pkg in ("numpy", "scipy", "osqp", "piqp", "mcap", "ntg", "backend", "settings"):
         assert md["solver"][pkg], pkg

@@ -437,7 +437,7 @@ def test_relation_of_activity_with_itself(mission_toml, relation: str) -> None:
             lambda d: d["mission"].update(separaton=5.0),
             "mission.separaton",
             "separaton",
-            "name, description, separation, communication_range, temporal_margin",
+            "name, description, separation, communication_range, origin, temporal_margin",
         ),
         (lambda d: d.update(spline={"smoothnes": 2}), "spline.smoothnes", "smoothnes", "order, intervals, smoothness"),
         (

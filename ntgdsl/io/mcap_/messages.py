@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ntgdsl.io.mcap_.labels import FONT_PX, Placer, View, fit_view, fixed_box, robot_label_places, scene_discs
+from ntgdsl.io.mcap_.location import location_messages, location_topic, origin_of
 from ntgdsl.io.mcap_.log_time import EPOCH_NS, ITERATION_STEP_NS, mission_time_ns, tick_times_ns, timestamp
 from ntgdsl.io.palette import TARGET_COLOR, ZONE_COLOR, label_color, robot_colors
 from ntgdsl.mission.zones import PolygonZone
@@ -112,7 +113,10 @@ def solve_channels(mission: Any) -> list[Channel]:
     if getattr(getattr(mission, "solver", None), "mode", "centralized") == "distributed":
         channels.append(Channel("/solver/rounds", "ntg.Round"))
     channels.append(Channel("/log", "foxglove.Log"))
-    return channels + [Channel(f"/robots/{r.name}/state", "ntg.RobotState") for r in mission.robots]
+    channels += [Channel(f"/robots/{r.name}/state", "ntg.RobotState") for r in mission.robots]
+    if origin_of(mission) is not None:  # on the map: Foxglove's Map panel shows these
+        channels += [Channel(location_topic(r.name), "foxglove.LocationFix") for r in mission.robots]
+    return channels
 
 
 def iteration_message(i: int, it: Iteration) -> tuple[int, dict[str, Any]]:
@@ -474,4 +478,4 @@ def tick_messages(
             markers.append(robot_marker(ns, r, (x, y), colors[r], sep, label, str(s["segment"][k]), speed))
         msgs.append((ns, ch["/tf"], {"transforms": transforms}))
         msgs.append((ns, ch["/scene/robots"], {"deletions": [], "entities": markers}))
-    return msgs
+    return msgs + location_messages(ch, mission, ticks, st)

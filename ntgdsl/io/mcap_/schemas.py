@@ -273,7 +273,7 @@ REPLAN_SCHEMA: dict[str, Any] = {
 def schemas() -> dict[str, dict[str, Any]]:
     """Every schema a log holds, by schema name."""
     out = {s["title"]: s for s in (PLAN_SCHEMA, ROBOT_STATE_SCHEMA, SQP_ITERATION_SCHEMA, ROUND_SCHEMA, REPLAN_SCHEMA)}
-    for name in ("foxglove.FrameTransforms", "foxglove.SceneUpdate", "foxglove.Log"):
+    for name in ("foxglove.FrameTransforms", "foxglove.SceneUpdate", "foxglove.Log", "foxglove.LocationFix"):
         out[name] = foxglove_schema(name)
     return out
 

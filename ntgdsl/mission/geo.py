@@ -1,0 +1,154 @@
+"""Geographic missions: the local frame at ``[mission] origin`` and positions given as latitude and longitude.
+
+A mission with ``origin = { lat = ..., lon = ... }`` in its ``[mission]`` table is *geographic*: any position in it
+(a robot's ``start``, a target's ``position``, a disc zone's ``center``, a polygon zone's vertices) may be written
+``{ lat = ..., lon = ... }`` [deg, WGS 84] or, as in every mission, ``[x, y]`` metres east and north of the origin;
+the two are mixed freely. Loading turns every geographic position into local metres
+(:func:`resolve_positions`), so the planner only ever sees metres; the origin stays in the mission
+(:attr:`~ntgdsl.mission.schema.MissionHeader.origin`) for the exports that go back to the map.
+
+The local frame is the azimuthal equidistant projection centred on the origin (PROJ's ``aeqd`` on the WGS 84
+ellipsoid): distances and bearings from the origin are true (distances to 0.2 mm in a 10 km scene), and between
+two points of a 10 km scene the distance differs from the geodesic one by less than a millimetre (0.83 mm at
+most; measured anywhere but the poles by ``tests/mission/test_geo.py``).
+Projections go through pyproj, the ``geo`` extra of ntg (``pip install 'ntg[geo]'``).
+
+Plans are flat (2-D): a position's ``alt`` [m] is accepted only where it is the origin's (the plan's plane).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from pydantic import Field
+
+from ntgdsl.errors import MissionError, Problem
+from ntgdsl.mission.base import Table
+
+INSTALL_HINT = "pip install 'ntg[geo]' (pyproj)"
+"""How to install what geographic missions need."""
+ALT_TOLERANCE = 0.5
+"""A position's ``alt`` may differ from the origin's by this much [m]."""
+
+
+class GeoPoint(Table):
+    """A point on the WGS 84 ellipsoid: ``{ lat = ..., lon = ..., alt = ... }``."""
+
+    lat: float = Field(ge=-90.0, le=90.0, description="Latitude [deg], north positive.")
+    lon: float = Field(ge=-180.0, le=180.0, description="Longitude [deg], east positive.")
+    alt: float = Field(default=0.0, description="Altitude [m] of the plan's plane (used by the exports).")
+
+
+@lru_cache(maxsize=32)
+def _transformer(lat: float, lon: float) -> Any:
+    try:
+        import pyproj
+    except ImportError as e:
+        raise MissionError("mission.origin", [Problem("mission.origin", f"needs pyproj: {INSTALL_HINT}")]) from e
+    local = pyproj.CRS.from_proj4(f"+proj=aeqd +lat_0={lat!r} +lon_0={lon!r} +datum=WGS84 +units=m +no_defs")
+    return pyproj.Transformer.from_crs("EPSG:4326", local, always_xy=True)
+
+
+@dataclass(frozen=True)
+class LocalFrame:
+    """The mission's local frame: metres east (x) and north (y) of ``origin``."""
+
+    origin: GeoPoint
+
+    def to_local(self, lon: Any, lat: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Local x, y [m] of points at longitude ``lon`` and latitude ``lat`` [deg]."""
+        x, y = _transformer(self.origin.lat, self.origin.lon).transform(
+            np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
+        )
+        return np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+
+    def to_geo(self, x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Longitude and latitude [deg] of local points x, y [m]."""
+        lon, lat = _transformer(self.origin.lat, self.origin.lon).transform(
+            np.asarray(x, dtype=float), np.asarray(y, dtype=float), direction="INVERSE"
+        )
+        return np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
+
+
+def frame_of(data: dict[str, Any]) -> LocalFrame | None:
+    """The local frame of a mission's raw tables, None when it has no usable ``[mission] origin`` (a bad origin is
+    pydantic's to report)."""
+    header = data.get("mission")
+    raw = header.get("origin") if isinstance(header, dict) else None
+    if not isinstance(raw, dict):
+        return None
+    try:
+        return LocalFrame(GeoPoint.model_validate(raw))
+    except ValueError:
+        return None
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and bool(np.isfinite(v))
+
+
+def point_problem(value: dict[str, Any], frame: LocalFrame | None) -> str | None:
+    """What is wrong with a ``{ lat, lon }`` position (None: nothing)."""
+    extra = sorted(set(value) - {"lat", "lon", "alt"})
+    if extra:
+        return f"unknown key '{extra[0]}' in a geographic position (valid: lat, lon, alt)"
+    for key, lo, hi in (("lat", -90.0, 90.0), ("lon", -180.0, 180.0)):
+        if key not in value:
+            return f"a geographic position needs '{key}' [deg] (got keys {', '.join(sorted(value)) or 'none'})"
+        if not _is_number(value[key]) or not lo <= value[key] <= hi:
+            return f"{key} must be a number in [{lo:g}, {hi:g}] [deg], got {value[key]!r}"
+    if "alt" in value and not _is_number(value["alt"]):
+        return f"alt must be a finite number [m], got {value['alt']!r}"
+    if frame is None:
+        return "a { lat, lon } position needs the mission's origin: [mission] origin = { lat = ..., lon = ... }"
+    alt = value.get("alt", frame.origin.alt)
+    if abs(alt - frame.origin.alt) > ALT_TOLERANCE:
+        return (
+            f"alt {alt:g} m is not the plan's altitude {frame.origin.alt:g} m (mission.origin.alt): plans are flat "
+            "(2-D), so every position is at the origin's altitude"
+        )
+    return None
+
+
+def _point_slots(data: dict[str, Any]) -> list[tuple[str, list[Any] | dict[str, Any], Any]]:
+    """Where a mission's raw tables hold positions: (key path, the holder, its key or index)."""
+    out: list[tuple[str, list[Any] | dict[str, Any], Any]] = []
+
+    def tables(key: str) -> list[tuple[int, dict[str, Any]]]:
+        items = data.get(key)
+        return [(i, t) for i, t in enumerate(items) if isinstance(t, dict)] if isinstance(items, list) else []
+
+    out += [(f"robots[{i}].start", t, "start") for i, t in tables("robots") if "start" in t]
+    out += [(f"targets[{i}].position", t, "position") for i, t in tables("targets") if "position" in t]
+    for i, t in tables("zones"):
+        if "center" in t:
+            out.append((f"zones[{i}].center", t, "center"))
+        if isinstance(t.get("polygon"), list):
+            out += [(f"zones[{i}].polygon[{k}]", t["polygon"], k) for k in range(len(t["polygon"]))]
+    return out
+
+
+def resolve_positions(data: dict[str, Any]) -> tuple[dict[str, Any], list[Problem]]:
+    """The raw tables with every ``{ lat, lon }`` position as local ``[x, y]`` metres (a copy where any changed), and
+    the problems of those that cannot be (no origin, a bad latitude, ...)."""
+    if not any(isinstance(h[k], dict) for _, h, k in _point_slots(data)):
+        return data, []
+    data = copy.deepcopy(data)
+    slots = [(p, h, k) for p, h, k in _point_slots(data) if isinstance(h[k], dict)]
+    frame = frame_of(data)
+    problems = [Problem(p, msg) for p, h, k in slots if (msg := point_problem(h[k], frame)) is not None]
+    if problems or frame is None:
+        return data, problems
+    lon = np.array([h[k]["lon"] for _, h, k in slots], dtype=float)
+    lat = np.array([h[k]["lat"] for _, h, k in slots], dtype=float)
+    x, y = frame.to_local(lon, lat)
+    for (_, holder, key), xi, yi in zip(slots, x.tolist(), y.tolist(), strict=True):
+        holder[key] = [xi, yi]
+    return data, []
+
+
+__all__ = ["GeoPoint", "LocalFrame", "frame_of", "resolve_positions"]
