@@ -1,12 +1,13 @@
 """Keep-out zones from a GeoJSON file: ``[[zones]] geojson = "file.geojson"`` (RFC 7946: lon/lat on WGS 84).
 
 Every Polygon and MultiPolygon feature of the file becomes a polygon keep-out zone (one per polygon of a
-MultiPolygon), named by the feature's ``name`` property or ``file#index`` (the feature's index in the file; a
-MultiPolygon's k-th polygon adds ``#k``), its vertices projected into the mission's local frame
-(:mod:`ntgdsl.mission.geo`). Other geometry types (points, lines) are skipped, with a warning that names them.
-A polygon with holes is an error for now, and so is an invalid ring (a clear message names the feature and what is
-wrong, from shapely). The path is relative to the mission file (to the working directory for a mission read from a
-string). The file is read when the mission is loaded: the mission stored in a log holds the zones it made.
+MultiPolygon), named by the feature's ``name`` property or ``file#index`` (the feature's index in the file, or
+``name#index`` with the entry's own ``name``; a MultiPolygon's k-th polygon adds ``#k``), its vertices projected
+into the mission's local frame (:mod:`ntgdsl.mission.geo`). Other geometry types (points, lines) are skipped, with a
+warning that names them. A polygon with holes is an error for now, and so is an invalid ring (a clear message names
+the feature and what is wrong, from shapely). The path is relative to the mission file (to the working directory for
+a mission read from a string). The file is read when the mission is loaded: the mission stored in a log holds the
+zones it made.
 """
 
 from __future__ import annotations
@@ -48,11 +49,14 @@ def expand_geojson_zones(data: dict[str, Any], base: Path) -> tuple[dict[str, An
             out.append(z)
             continue
         path = f"zones[{i}].{KEY}"
-        extra = sorted(set(z) - {KEY})
+        extra = sorted(set(z) - {KEY, "name"})
         if extra:
             problems.append(
-                Problem(f"zones[{i}].{extra[0]}", f"unknown key '{extra[0]}' beside geojson (valid: geojson)")
+                Problem(f"zones[{i}].{extra[0]}", f"unknown key '{extra[0]}' beside geojson (valid: geojson, name)")
             )
+            continue
+        if "name" in z and not isinstance(z["name"], str):
+            problems.append(Problem(f"zones[{i}].name", f"expected a string, got {z['name']!r}"))
             continue
         if frame is None:
             problems.append(Problem(path, "GeoJSON is in lon/lat: the mission needs [mission] origin = { lat, lon }"))
@@ -61,7 +65,7 @@ def expand_geojson_zones(data: dict[str, Any], base: Path) -> tuple[dict[str, An
             problems.append(Problem(path, f"expected the path of a .geojson file, got {z[KEY]!r}"))
             continue
         try:
-            out += _zones_of(base / z[KEY], z[KEY], frame)
+            out += _zones_of(base / z[KEY], z[KEY], frame, z.get("name"))
         except _Bad as e:
             problems.append(Problem(path, str(e)))
     if problems:
@@ -69,8 +73,9 @@ def expand_geojson_zones(data: dict[str, Any], base: Path) -> tuple[dict[str, An
     return {**copy.deepcopy({k: v for k, v in data.items() if k != "zones"}), "zones": out}, [], True
 
 
-def _zones_of(file: Path, shown: str, frame: LocalFrame) -> list[dict[str, Any]]:
-    """The polygon zone tables of a GeoJSON file (``shown``: the path as the mission gives it)."""
+def _zones_of(file: Path, shown: str, frame: LocalFrame, stem: str | None = None) -> list[dict[str, Any]]:
+    """The polygon zone tables of a GeoJSON file (``shown``: the path as the mission gives it; a feature without a
+    ``name`` property is called ``stem#index``, by default the file's name)."""
     try:
         doc = json.loads(file.read_text(encoding="utf-8-sig"))
     except FileNotFoundError:
@@ -87,7 +92,7 @@ def _zones_of(file: Path, shown: str, frame: LocalFrame) -> list[dict[str, Any]]
         kind = geometry.get("type") if isinstance(geometry, dict) else None
         props = feature.get("properties") if isinstance(feature, dict) else None
         name = props.get("name") if isinstance(props, dict) and isinstance(props.get("name"), str) else None
-        label = name or f"{Path(shown).name}#{index}"
+        label = name or f"{stem or Path(shown).name}#{index}"
         if kind == "Polygon":
             rings = [geometry["coordinates"]]  # type: ignore[index]
         elif kind == "MultiPolygon":

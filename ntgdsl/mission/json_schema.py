@@ -86,7 +86,10 @@ GEOJSON_ZONES: dict[str, Any] = {
     "type": "object",
     "description": "Keep-out polygons from a GeoJSON file (a path relative to the mission file): every Polygon and "
     "MultiPolygon feature, named by its 'name' property. Needs [mission] origin.",
-    "properties": {"geojson": {"type": "string", "description": "A .geojson file (RFC 7946, lon/lat)."}},
+    "properties": {
+        "geojson": {"type": "string", "description": "A .geojson file (RFC 7946, lon/lat)."},
+        "name": {"type": "string", "description": "Names the file's features that have no 'name' (name#index)."},
+    },
     "required": ["geojson"],
     "additionalProperties": False,
 }

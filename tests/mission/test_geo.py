@@ -164,6 +164,12 @@ def test_geojson_polygons_become_zones_named_by_their_feature(tmp_path: Path, ca
         atol=1e-4,
     )
     assert "skipped 1 feature(s) that are not polygons: #2 'mast' (Point)" in caplog.text
+    # with a name of its own, the entry names the features that have none
+    text = path.read_text(encoding="utf-8").replace(
+        'geojson = "zones.geojson"', 'geojson = "zones.geojson"\nname = "z"'
+    )
+    path.write_text(text, encoding="utf-8")
+    assert [z.name for z in load_mission(path).zones] == ["shed", "z#1#0", "z#1#1"]
     # the mission as loaded is whole without its file: what a log stores
     assert "geojson =" not in m.text and loads_mission(m.text) == m
 
@@ -208,8 +214,10 @@ def test_geojson_files_that_cannot_be_read(tmp_path: Path) -> None:
     path.write_text(mission_text(origin="", zones='\n[[zones]]\ngeojson = "bad.geojson"\n'), encoding="utf-8")
     with pytest.raises(MissionError, match=r"zones\[0\]\.geojson: GeoJSON is in lon/lat: the mission needs"):
         load_mission(path)
-    path.write_text(mission_text(zones='\n[[zones]]\ngeojson = "bad.geojson"\nname = "z"\n'), encoding="utf-8")
-    with pytest.raises(MissionError, match=r"zones\[0\]\.name: unknown key 'name' beside geojson \(valid: geojson\)"):
+    path.write_text(mission_text(zones='\n[[zones]]\ngeojson = "bad.geojson"\nsize = 2\n'), encoding="utf-8")
+    with pytest.raises(
+        MissionError, match=r"zones\[0\]\.size: unknown key 'size' beside geojson \(valid: geojson, name"
+    ):
         load_mission(path)
 
 

@@ -16,7 +16,14 @@ import ntgdsl
 from ntgdsl.errors import MissionError
 from ntgdsl.mission import PolygonZone, loads_mission
 from ntgdsl.mission.events import loads_events
-from ntgdsl.mission.polygon import convex_pieces, piece_distance, polygon_problems, signed_distance
+from ntgdsl.mission.polygon import (
+    convex_pieces,
+    padded_pieces,
+    piece_distance,
+    pieces_distance,
+    polygon_problems,
+    signed_distance,
+)
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 L_SHAPE = [[20.0, 20.0], [60.0, 20.0], [60.0, 40.0], [40.0, 40.0], [40.0, 70.0], [20.0, 70.0]]
@@ -55,6 +62,51 @@ def test_convex_pieces_cover_the_polygon_exactly(ring: np.ndarray, seed: int) ->
     assert np.allclose(least[~inside], exact[~inside], atol=1e-9)
     assert np.all(least[inside] <= 1e-12)
     assert np.allclose(signed_distance(xy, ring), np.where(inside, -exact, exact), atol=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(star_polygons(), st.integers(0, 2**31 - 1))
+def test_pieces_distance_is_the_nearest_of_every_edge(ring: np.ndarray, seed: int) -> None:
+    """The one-pass distance (the farthest-outside edge and its neighbours) equals the brute force over every edge
+    of every piece: the least distance to any edge segment outside, the largest side value inside."""
+    pieces = convex_pieces(ring)
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-30.0, 30.0, (300, 2))
+    which = rng.integers(0, len(pieces), len(xy))
+    sd, grad = pieces_distance(xy, padded_pieces(pieces), which)
+    for i, (p, w) in enumerate(zip(xy, which, strict=True)):
+        piece = pieces[w]
+        a, b = piece, np.roll(piece, -1, axis=0)
+        e = b - a
+        normal = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.hypot(e[:, 0], e[:, 1])[:, None]
+        side = ((p - a) * normal).sum(axis=1)
+        s = np.clip(((p - a) * e).sum(axis=1) / (e * e).sum(axis=1), 0.0, 1.0)
+        nearest = a + s[:, None] * e
+        dist = np.hypot(*(p - nearest).T)
+        expected = side.max() if side.max() <= 0 else dist.min()
+        assert sd[i] == pytest.approx(expected, abs=1e-9)
+        if side.max() > 1e-9:
+            assert np.allclose(grad[i], (p - nearest[np.argmin(dist)]) / dist.min(), atol=1e-7)
+
+
+def test_keep_out_values_are_the_rows_own_geometry() -> None:
+    """The keep-out term's values (every sample against every item at once, :func:`grid_distance`) are the values of
+    its rows' own geometry (the per-row pass that the linearization uses), discs and polygon pieces alike, at random
+    points."""
+    from ntgdsl.transcription.terms.keep_out import KeepOutTerm
+    from ntgdsl.transcription.transcription import transcribe
+
+    text = (MISSIONS / "yard_building.toml").read_text(encoding="utf-8")
+    text += '\n[[zones]]\nname = "silo"\ncenter = [80.0, 80.0]\nradius = 5.0\n'
+    tr = transcribe(loads_mission(text))
+    term = next(b for b in tr.blocks if isinstance(b, KeepOutTerm))
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        v = rng.normal(50.0, 40.0, tr.n)
+        v[tr.layout.T_slice] = rng.uniform(1.0, 20.0, len(v[tr.layout.T_slice]))
+        ids, values = term.values(v)
+        assert len(ids) == len(term.ids)
+        assert np.abs(values - term._geom(v, ids)[2]).max() < 1e-9
 
 
 def test_piece_distance_gradient_against_finite_differences() -> None:

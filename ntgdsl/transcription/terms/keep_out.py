@@ -6,7 +6,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ntgdsl.mission.polygon import padded_pieces, pieces_distance
+from ntgdsl.mission.polygon import grid_distance, padded_pieces, pieces_distance
 from ntgdsl.mission.zones import AnyZone, PolygonZone, Zone
 from ntgdsl.transcription.bspline import SplineBasis
 from ntgdsl.transcription.discretization import Discretization
@@ -81,6 +81,7 @@ class KeepOutTerm(Term):
         polys = [pc for _, pc in items if pc is not None]
         self._padded = padded_pieces(polys)  # every convex piece's edges, in one array
         self._piece_of = np.cumsum([pc is not None for _, pc in items]) - 1  # item -> its piece (polygon items)
+        self._disc_items = np.array([pc is None for _, pc in items], dtype=bool)
         self.g = np.repeat(g_s, Z)
         self.item = np.tile(np.arange(Z), Ks)
         self.z = np.array([zi for zi, _ in items], dtype=int)[self.item] if Z else np.zeros(0, int)
@@ -123,9 +124,18 @@ class KeepOutTerm(Term):
         return g, ids, val, nrm
 
     def values(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every row's value at v, all samples against all items at once (no per-row gathers: a field of 5 octagons,
+        :mod:`benchmarks.bench_polygons`, spent a quarter of its solve in the rows' values)."""
         if not len(self.ids):
             return self.ids, np.zeros(0)
-        return self.ids, self._geom(v, self.ids)[2]
+        pos = self._positions(v)  # (samples, 2)
+        clearance = np.empty((len(pos), self._Z))
+        disc = self._disc_items
+        d = pos[:, None, :] - self.center[disc][None]
+        clearance[:, disc] = np.hypot(d[..., 0], d[..., 1])
+        clearance[:, ~disc] = grid_distance(pos, self._padded)  # pieces in item order
+        T = v[self.tr.layout.T_slice][self.g]
+        return self.ids, self.R + self.kappa * T - clearance.ravel()
 
     def linearize(self, v: np.ndarray, ids: np.ndarray, box: StepBox | None = None) -> Linearization:
         g, rid, val, nrm = self._geom(v, ids)
