@@ -13,12 +13,14 @@ two points of a 10 km scene the distance differs from the geodesic one by less t
 most; measured anywhere but the poles by ``tests/mission/test_geo.py``).
 Projections go through pyproj, the ``geo`` extra of ntg (``pip install 'ntg[geo]'``).
 
-Plans are flat (2-D): a position's ``alt`` [m] is accepted only where it is the origin's (the plan's plane).
+Plans are flat (2-D): every position is planned in the plane at ``origin.alt`` [m], which the exports fly at; a
+position's own ``alt`` [m] is accepted, and one that is not the origin's is named in a warning (it is not planned).
 """
 
 from __future__ import annotations
 
 import copy
+import logging
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -29,10 +31,12 @@ from pydantic import Field
 from ntgdsl.errors import MissionError, Problem
 from ntgdsl.mission.base import Table
 
+log = logging.getLogger(__name__)
+
 INSTALL_HINT = "pip install 'ntg[geo]' (pyproj)"
 """How to install what geographic missions need."""
 ALT_TOLERANCE = 0.5
-"""A position's ``alt`` may differ from the origin's by this much [m]."""
+"""A position's ``alt`` may differ from the origin's by this much [m] before a warning says it is not planned."""
 
 
 class GeoPoint(Table):
@@ -105,13 +109,26 @@ def point_problem(value: dict[str, Any], frame: LocalFrame | None) -> str | None
         return f"alt must be a finite number [m], got {value['alt']!r}"
     if frame is None:
         return "a { lat, lon } position needs the mission's origin: [mission] origin = { lat = ..., lon = ... }"
-    alt = value.get("alt", frame.origin.alt)
-    if abs(alt - frame.origin.alt) > ALT_TOLERANCE:
-        return (
-            f"alt {alt:g} m is not the plan's altitude {frame.origin.alt:g} m (mission.origin.alt): plans are flat "
-            "(2-D), so every position is at the origin's altitude"
-        )
     return None
+
+
+def _off_plane(slots: list[tuple[str, Any, Any]], frame: LocalFrame) -> None:
+    """Warn about positions whose ``alt`` is not the plan's: plans are flat, so it is not planned."""
+    off = [
+        (p, h[k]["alt"])
+        for p, h, k in slots
+        if abs(h[k].get("alt", frame.origin.alt) - frame.origin.alt) > ALT_TOLERANCE
+    ]
+    if off:
+        path, alt = off[0]
+        log.warning(
+            "%d position(s) with an alt other than the plan's %g m (mission.origin.alt), the first %s at %g m: plans "
+            "are flat (2-D), so altitudes are not planned; the exports fly at origin.alt",
+            len(off),
+            frame.origin.alt,
+            path,
+            alt,
+        )
 
 
 def _point_slots(data: dict[str, Any]) -> list[tuple[str, list[Any] | dict[str, Any], Any]]:
@@ -145,6 +162,7 @@ def resolve_positions(data: dict[str, Any]) -> tuple[dict[str, Any], list[Proble
         return data, problems
     lon = np.array([h[k]["lon"] for _, h, k in slots], dtype=float)
     lat = np.array([h[k]["lat"] for _, h, k in slots], dtype=float)
+    _off_plane(slots, frame)
     x, y = frame.to_local(lon, lat)
     for (_, holder, key), xi, yi in zip(slots, x.tolist(), y.tolist(), strict=True):
         holder[key] = [xi, yi]

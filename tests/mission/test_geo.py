@@ -104,7 +104,7 @@ def test_positions_in_lat_lon_are_the_same_mission_as_in_metres() -> None:
         (None, "{ lat = 47.4, lon = 181 }", r"targets\[0\]\.position: lon must be a number in \[-180, 180\]"),
         (None, "{ lat = 47.4 }", r"targets\[0\]\.position: a geographic position needs 'lon'"),
         (None, "{ lat = 47.4, lon = 8.5, height = 3 }", r"unknown key 'height' in a geographic position \(valid: lat"),
-        (None, "{ lat = 47.4, lon = 8.5, alt = 120 }", r"alt 120 m is not the plan's altitude 0 m .*plans are flat"),
+        (None, "{ lat = 47.4, lon = 8.5, alt = 1e999 }", r"targets\[0\]\.position: alt must be a finite number"),
         (
             "origin = { lat = 91.0, lon = 8.5 }",
             "[1.0, 2.0]",
@@ -117,6 +117,22 @@ def test_bad_geographic_positions_name_their_key(origin: str | None, target: str
     kwargs = {"target": target} if origin is None else {"origin": origin, "target": target}
     with pytest.raises(MissionError, match=match):
         loads_mission(mission_text(**kwargs))
+
+
+def test_an_altitude_off_the_plan_is_named_in_a_warning(caplog: pytest.LogCaptureFixture) -> None:
+    """Plans are flat: a position's alt is accepted (the same plan as without it), and one that is not the origin's
+    is named in a warning; the origin's own alt is silent."""
+    with caplog.at_level(logging.WARNING):
+        m = loads_mission(mission_text(target="{ lat = 47.3981, lon = 8.5469, alt = 30.0 }"))
+    assert (
+        "1 position(s) with an alt other than the plan's 0 m (mission.origin.alt), the first targets[0].position"
+        in (caplog.text)
+    )
+    assert m == loads_mission(mission_text(target="{ lat = 47.3981, lon = 8.5469 }"))
+    caplog.clear()
+    with caplog.at_level(logging.WARNING):
+        loads_mission(mission_text(target="{ lat = 47.3981, lon = 8.5469, alt = 0.2 }"))
+    assert caplog.text == ""
 
 
 # --------------------------------------------------------------------------- GeoJSON zones
