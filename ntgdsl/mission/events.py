@@ -10,6 +10,8 @@ An events file is an array of tables, each an ``at`` [s] and one change of the w
     delay = { robot = "uav3", seconds = 2.0 }      # the robot stands still that long
     # also: move_target = { name = "c", position = [x, y] }, remove_zone = "sam", remove_robot = "uav3"
 
+In a geographic mission (``[mission] origin``) positions may be ``{ lat = ..., lon = ... }`` as in the mission.
+
 Events apply in time order (the file's order among equal times). :func:`load_events` checks every
 event against the mission and the events before it (a zone removed must exist then, a robot delayed
 must not have been removed, ...) and reports every problem at once, each with the file, the key path,
@@ -29,6 +31,7 @@ from typing import Any, TypeGuard
 
 from ntgdsl.errors import EventsError, Problem
 from ntgdsl.mission.change import without_robots
+from ntgdsl.mission.geo import resolve_event_positions
 from ntgdsl.mission.polygon import polygon_problems
 from ntgdsl.mission.schema import Mission
 from ntgdsl.mission.zones import AnyZone, PolygonZone, Zone
@@ -177,7 +180,12 @@ def _table(raw: Any, path: str, keys: dict[str, str], problems: list[Problem]) -
 
 
 def events_from_dict(data: dict[str, Any], mission: Mission, source: str = "<dict>") -> list[Event]:
-    """Check events given as the TOML file's tables against ``mission`` (see :func:`load_events`)."""
+    """Check events given as the TOML file's tables against ``mission`` (see :func:`load_events`); in a geographic
+    mission, positions may be ``{ lat, lon }`` (:mod:`ntgdsl.mission.geo`)."""
+    if isinstance(data, dict):
+        data, geo_problems = resolve_event_positions(data, mission.mission.origin)
+        if geo_problems:
+            raise EventsError(source, geo_problems)
     problems: list[Problem] = []
     for k in data:
         if k != "events":

@@ -112,7 +112,7 @@ def point_problem(value: dict[str, Any], frame: LocalFrame | None) -> str | None
     return None
 
 
-def _off_plane(slots: list[tuple[str, Any, Any]], frame: LocalFrame) -> None:
+def _off_plane(slots: list[Slot], frame: LocalFrame) -> None:
     """Warn about positions whose ``alt`` is not the plan's: plans are flat, so it is not planned."""
     off = [
         (p, h[k]["alt"])
@@ -131,32 +131,50 @@ def _off_plane(slots: list[tuple[str, Any, Any]], frame: LocalFrame) -> None:
         )
 
 
-def _point_slots(data: dict[str, Any]) -> list[tuple[str, list[Any] | dict[str, Any], Any]]:
-    """Where a mission's raw tables hold positions: (key path, the holder, its key or index)."""
-    out: list[tuple[str, list[Any] | dict[str, Any], Any]] = []
+Slot = tuple[str, list[Any] | dict[str, Any], Any]
+"""Where raw tables hold a position: (key path, the holder, its key or index)."""
 
-    def tables(key: str) -> list[tuple[int, dict[str, Any]]]:
-        items = data.get(key)
-        return [(i, t) for i, t in enumerate(items) if isinstance(t, dict)] if isinstance(items, list) else []
 
-    out += [(f"robots[{i}].start", t, "start") for i, t in tables("robots") if "start" in t]
-    out += [(f"targets[{i}].position", t, "position") for i, t in tables("targets") if "position" in t]
-    for i, t in tables("zones"):
-        if "center" in t:
-            out.append((f"zones[{i}].center", t, "center"))
-        if isinstance(t.get("polygon"), list):
-            out += [(f"zones[{i}].polygon[{k}]", t["polygon"], k) for k in range(len(t["polygon"]))]
+def _tables(data: dict[str, Any], key: str) -> list[tuple[int, dict[str, Any]]]:
+    items = data.get(key)
+    return [(i, t) for i, t in enumerate(items) if isinstance(t, dict)] if isinstance(items, list) else []
+
+
+def _zone_slots(zone: dict[str, Any], path: str) -> list[Slot]:
+    out: list[Slot] = [(f"{path}.center", zone, "center")] if "center" in zone else []
+    if isinstance(zone.get("polygon"), list):
+        out += [(f"{path}.polygon[{k}]", zone["polygon"], k) for k in range(len(zone["polygon"]))]
     return out
 
 
-def resolve_positions(data: dict[str, Any]) -> tuple[dict[str, Any], list[Problem]]:
-    """The raw tables with every ``{ lat, lon }`` position as local ``[x, y]`` metres (a copy where any changed), and
-    the problems of those that cannot be (no origin, a bad latitude, ...)."""
-    if not any(isinstance(h[k], dict) for _, h, k in _point_slots(data)):
+def _point_slots(data: dict[str, Any]) -> list[Slot]:
+    """Where a mission's raw tables hold positions."""
+    out: list[Slot] = [(f"robots[{i}].start", t, "start") for i, t in _tables(data, "robots") if "start" in t]
+    out += [(f"targets[{i}].position", t, "position") for i, t in _tables(data, "targets") if "position" in t]
+    for i, t in _tables(data, "zones"):
+        out += _zone_slots(t, f"zones[{i}]")
+    return out
+
+
+def _event_slots(data: dict[str, Any]) -> list[Slot]:
+    """Where an events file's raw tables hold positions: a new zone's, a moved target's."""
+    out: list[Slot] = []
+    for i, ev in _tables(data, "events"):
+        zone, target = ev.get("add_zone"), ev.get("move_target")
+        if isinstance(zone, dict):
+            out += _zone_slots(zone, f"events[{i}].add_zone")
+        if isinstance(target, dict) and "position" in target:
+            out.append((f"events[{i}].move_target.position", target, "position"))
+    return out
+
+
+def _resolved(data: dict[str, Any], slots_of: Any, frame: LocalFrame | None) -> tuple[dict[str, Any], list[Problem]]:
+    """``data`` with the ``{ lat, lon }`` positions at ``slots_of(data)`` in local metres (a copy where any), and the
+    problems of those that cannot be."""
+    if not any(isinstance(h[k], dict) for _, h, k in slots_of(data)):
         return data, []
     data = copy.deepcopy(data)
-    slots = [(p, h, k) for p, h, k in _point_slots(data) if isinstance(h[k], dict)]
-    frame = frame_of(data)
+    slots = [(p, h, k) for p, h, k in slots_of(data) if isinstance(h[k], dict)]
     problems = [Problem(p, msg) for p, h, k in slots if (msg := point_problem(h[k], frame)) is not None]
     if problems or frame is None:
         return data, problems
@@ -169,4 +187,15 @@ def resolve_positions(data: dict[str, Any]) -> tuple[dict[str, Any], list[Proble
     return data, []
 
 
-__all__ = ["GeoPoint", "LocalFrame", "frame_of", "resolve_positions"]
+def resolve_positions(data: dict[str, Any]) -> tuple[dict[str, Any], list[Problem]]:
+    """The raw tables with every ``{ lat, lon }`` position as local ``[x, y]`` metres (a copy where any changed), and
+    the problems of those that cannot be (no origin, a bad latitude, ...)."""
+    return _resolved(data, _point_slots, frame_of(data))
+
+
+def resolve_event_positions(data: dict[str, Any], origin: GeoPoint | None) -> tuple[dict[str, Any], list[Problem]]:
+    """:func:`resolve_positions` for an events file's tables, in the frame of the mission's ``origin``."""
+    return _resolved(data, _event_slots, LocalFrame(origin) if origin is not None else None)
+
+
+__all__ = ["GeoPoint", "LocalFrame", "frame_of", "resolve_event_positions", "resolve_positions"]

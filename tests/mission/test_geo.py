@@ -275,3 +275,25 @@ def test_the_airfield_keeps_out_of_the_geojson_polygons_in_utm() -> None:
         for poly in polygons:
             gap = shapely.distance(pts, poly)
             assert gap.min() >= robot.safety_radius - 1e-3, (robot.name, gap.min())
+
+
+def test_events_of_a_geographic_mission_take_lat_lon() -> None:
+    """A pop-up zone and a moved target given in lat/lon land at their local metres; without an origin the event's
+    key is named."""
+    from ntgdsl.mission.events import loads_events
+
+    frame = LocalFrame(GeoPoint(lat=47.3977, lon=8.5456))
+    lon, lat = (c.tolist() for c in frame.to_geo(np.array([60.0, 80.0]), np.array([30.0, 40.0])))
+    text = f"""
+[[events]]
+at = 2.0
+add_zone = {{ name = "popup", center = {{ lat = {lat[0]!r}, lon = {lon[0]!r} }}, radius = 5.0 }}
+[[events]]
+at = 3.0
+move_target = {{ name = "t", position = {{ lat = {lat[1]!r}, lon = {lon[1]!r} }} }}
+"""
+    events = loads_events(text, loads_mission(mission_text()))
+    assert np.allclose(events[0].value["center"], (60.0, 30.0), atol=1e-6)
+    assert np.allclose(events[1].value["position"], (80.0, 40.0), atol=1e-6)
+    with pytest.raises(MissionError, match=r"events\[0\]\.add_zone\.center: a \{ lat, lon \} position needs the"):
+        loads_events(text, loads_mission(mission_text(origin="")))
