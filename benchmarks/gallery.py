@@ -40,6 +40,12 @@ from ntgdsl.io.mcap_ import foxglove_layout, log_layout, write_mcap
 ROOT = Path(__file__).resolve().parents[1]
 EPOCH = dt.datetime(2026, 1, 1, tzinfo=dt.UTC)
 """Mission time 0 in an ntg log."""
+OFFLINE = (
+    r"\[error\] Failed to load resource: net::ERR_NAME_NOT_RESOLVED|\[reqfail\] https?://\S+ net::ERR_NAME_NOT_RESOLVED"
+)
+"""The console lines (as the viewer's driver writes them, each counted as an error) of a resource on another host
+that a machine without a network cannot look up (the Map panel's tiles): not counted as the log's errors, but said
+on the page."""
 
 
 @dataclass
@@ -51,7 +57,9 @@ class Shot:
     t: float
     png: Path
     errors: int = -1
-    """Console errors of the viewer's page (-1: the shot failed)."""
+    """Console errors of the viewer's page (-1: the shot failed), less :attr:`offline`."""
+    offline: int = 0
+    """Console errors that were map tiles the viewer could not fetch (:data:`OFFLINE`: no network here)."""
     message: str = ""
 
 
@@ -73,7 +81,12 @@ def take(viewer: Path, log: Path, layout: Path, shot: Shot) -> Shot:
         shot.errors = int(found.group(2))
         if shot.errors:
             console = raw.with_suffix(".console.txt")
-            shot.message = console.read_text(errors="replace")[:2000] if console.exists() else ""
+            text = console.read_text(errors="replace") if console.exists() else ""
+            offline = len(re.findall(OFFLINE, text))
+            # a geographic log's Map panel asks for map tiles, which this machine cannot fetch: not the log's fault
+            shot.errors -= offline
+            shot.offline = offline
+            shot.message = text[:2000] if shot.errors else ""
         shot.png.parent.mkdir(parents=True, exist_ok=True)
         Image.open(raw).save(shot.png, optimize=True)
     return shot
@@ -164,13 +177,15 @@ def page(out: Path, captions: dict[str, str], shots: list[Shot], live: list[Path
         "map (paths, targets, keep-out zones, robots with their separation discs), the SQP's cost and violation per",
         "iteration, every robot's speed and the activity log; at the plan's start, middle and end. Made by",
         "`python benchmarks/gallery.py` (the headless viewer of the project's tools), which fails on any console",
-        "error of the viewer's page.",
+        "error of the viewer's page, but for map tiles it cannot fetch: this machine has no network, so a geographic",
+        "mission's Map panel (beside the log) shows its robots' paths on an empty map.",
         "",
     ]
     for name, caption in captions.items():
         lines += [f"## {name}", "", caption, ""]
         for s in (s for s in shots if s.mission == name):
             status = "" if s.errors == 0 else " (shot failed)" if s.errors < 0 else f" ({s.errors} console errors)"
+            status += " (the map tiles not fetched: no network here)" if s.offline else ""
             lines += [
                 f"![{name} at the {s.moment}, t = {s.t:.1f} s]({rel}/{s.png.name})",
                 "",

@@ -205,3 +205,27 @@ def test_a_geographic_log_puts_every_robot_on_the_map(geo_log: tuple[Solution, P
         assert np.allclose([f["longitude"] for f in fixes], lon, atol=1e-12, rtol=0)
         assert np.allclose([f["latitude"] for f in fixes], lat, atol=1e-12, rtol=0)
         assert all(f["altitude"] == sol.mission.mission.origin.alt for f in fixes)  # type: ignore[union-attr]
+
+
+def test_a_geographic_layout_has_the_map_panel(geo_log: tuple[Solution, Path], tmp_path: Path) -> None:
+    """`ntg layout` of a geographic log: Foxglove's Map panel beside the log, each robot's location topic in its
+    colour, centred in the scene and zoomed so the whole scene fits the panel; a local mission's layout has none."""
+    from ntgdsl.io.mcap_ import log_layout
+    from ntgdsl.io.mcap_.layout import MAP_PANEL, MAP_PIXELS
+    from ntgdsl.io.palette import robot_colors
+
+    sol, log = geo_log
+    layout = log_layout(log)
+    panel = layout["configById"][MAP_PANEL]
+    names = [r.name for r in sol.mission.robots]
+    assert panel["topicColors"] == {f"/robots/{r}/location": c for r, c in robot_colors(names).items()}
+    assert MAP_PANEL in json.dumps(layout["layout"])
+    x, y = frame_of(sol).to_local(panel["center"]["lon"], panel["center"]["lat"])
+    starts = np.array([r.start for r in sol.mission.robots] + [t.position for t in sol.mission.targets])
+    lo, hi = starts.min(axis=0), starts.max(axis=0)
+    assert lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]
+    metres_per_pixel = 156543.03 * math.cos(math.radians(panel["center"]["lat"])) / 2 ** panel["zoomLevel"]
+    assert MAP_PIXELS * metres_per_pixel >= float(np.max(hi - lo))  # the scene fits
+    assert MAP_PIXELS * metres_per_pixel <= 4 * float(np.max(hi - lo)) + 200  # and is not a speck
+    paper = write_mcap(solve(load_mission(REPO / "missions" / "lian_murray_2003.toml"), "piqp"), tmp_path / "p.mcap")
+    assert MAP_PANEL not in log_layout(paper)["configById"]

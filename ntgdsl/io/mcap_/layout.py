@@ -10,9 +10,10 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ntgdsl.io.mcap_.labels import fit_view, scene_discs
+from ntgdsl.io.mcap_.labels import View, fit_view, scene_discs
 from ntgdsl.io.palette import robot_colors
 from ntgdsl.mission import Mission
+from ntgdsl.mission.geo import LocalFrame
 
 LAYOUT_FILE = Path(__file__).resolve().parent.parent / "data" / "foxglove_layout.json"
 """The layout shipped with the package (package data)."""
@@ -64,7 +65,43 @@ def foxglove_layout(
     for key, plot in cfg.items():
         if key.startswith("Plot!"):
             legend_beside(plot, always=key == SPEED_PLOT)
+    if mission is not None and mission.mission.origin is not None:
+        map_panel(layout, mission, view)
     return layout
+
+
+MAP_PANEL = "map!ntg-geo"
+MAP_PIXELS = 560.0
+"""About the width [px] of the Map panel in the layout (the zoom is chosen to frame the scene in it)."""
+
+
+def map_panel(layout: dict[str, Any], mission: Mission, view: View | None) -> None:
+    """Give a geographic mission's layout Foxglove's Map panel beside the log: every robot's
+    ``/robots/<robot>/location`` in its colour on the map (OpenStreetMap tiles, which need a network), centred and
+    zoomed on the scene."""
+    assert mission.mission.origin is not None
+    frame = LocalFrame(mission.mission.origin)
+    cx, cy, extent = (view.cx, view.cy, view.extent) if view is not None else (0.0, 0.0, 500.0)
+    lon, lat = frame.to_geo(cx, cy)
+    # web-mercator metres per pixel at zoom 0 and this latitude: 156 543 m * cos(lat)
+    zoom = math.log2(156543.03 * math.cos(math.radians(float(lat))) * MAP_PIXELS / max(extent, 1.0))
+    colors = robot_colors([r.name for r in mission.robots])
+    layout["configById"][MAP_PANEL] = {
+        "center": {"lat": float(lat), "lon": float(lon)},
+        "customTileUrl": "",
+        "disabledTopics": [],
+        "followTopic": "",
+        "layer": "map",
+        "topicColors": {f"/robots/{r}/location": c for r, c in colors.items()},
+        "zoomLevel": max(1, min(19, math.floor(zoom))),
+    }
+    tree = layout["layout"]["second"]
+    tree["second"]["second"] = {
+        "direction": "row",
+        "first": "RosOut!ntg-log",
+        "second": MAP_PANEL,
+        "splitPercentage": 40,
+    }
 
 
 SPEED_PLOT = "Plot!ntg-speed"
