@@ -183,6 +183,14 @@ def padded_pieces(pieces: Sequence[np.ndarray]) -> Pieces:
     return Pieces(a, e, length2, normal)
 
 
+def _to_segments(rel: np.ndarray, e: np.ndarray, length2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """From points at ``rel`` (..., 2) [m] relative to edges' starts, to the edges ``e`` (..., 2) of squared lengths
+    ``length2``: the offsets from each edge's nearest point (..., 2) and their lengths (...)."""
+    s = np.clip(np.einsum("...a,...a->...", rel, e) / length2, 0.0, 1.0)
+    off = rel - s[..., None] * e
+    return off, np.hypot(off[..., 0], off[..., 1])
+
+
 def pieces_distance(xy: np.ndarray, pieces: Pieces, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance [m] of each point ``xy[i]`` (k, 2) [m] to its convex piece ``which[i]`` (negative inside),
     and its gradient (k, 2): the unit vector from the nearest point of the piece (inside: the outward normal of the
@@ -190,7 +198,7 @@ def pieces_distance(xy: np.ndarray, pieces: Pieces, which: np.ndarray) -> tuple[
 
     Outside a convex piece the nearest point lies on the edge whose line the point is farthest outside of (its
     interior, or an end of it): every other edge's line is no farther from the point than the nearest point is. So
-    only that edge and, for ties, its two neighbours are measured as segments (an 8-gon's rows: 5.8x less work)."""
+    only that edge and, for ties, its two neighbours are measured as segments (:func:`_to_segments`)."""
     a, e, n = pieces.a[which], pieces.e[which], pieces.normal[which]
     rel = xy[:, None, :] - a  # (k, E, 2)
     side = np.einsum("kea,kea->ke", rel, n)  # signed distance to each edge's line
@@ -200,9 +208,7 @@ def pieces_distance(xy: np.ndarray, pieces: Pieces, which: np.ndarray) -> tuple[
     near = (e_in[:, None] + np.array([-1, 0, 1])) % side.shape[1]  # (k, 3); a padded edge repeats the last one
     rel3 = np.take_along_axis(rel, near[..., None], axis=1)
     e3 = np.take_along_axis(e, near[..., None], axis=1)
-    s = np.clip(np.einsum("kea,kea->ke", rel3, e3) / np.take_along_axis(pieces.length2[which], near, axis=1), 0.0, 1.0)
-    off = rel3 - s[..., None] * e3
-    dist = np.hypot(off[..., 0], off[..., 1])
+    off, dist = _to_segments(rel3, e3, np.take_along_axis(pieces.length2[which], near, axis=1))
     k = np.argmin(dist, axis=1)
     d_out = dist[rows, k]
     g_out = off[rows, k] / np.maximum(d_out, 1e-300)[:, None]
@@ -225,9 +231,7 @@ def grid_distance(xy: np.ndarray, pieces: Pieces) -> np.ndarray:
     piece = np.arange(P)[None, :, None]
     rel = xy[:, None, None, :] - pieces.a[piece, near]
     e = pieces.e[piece, near]
-    s = np.clip(np.einsum("spea,spea->spe", rel, e) / pieces.length2[piece, near], 0.0, 1.0)
-    off = rel - s[..., None] * e
-    outside = np.hypot(off[..., 0], off[..., 1]).min(axis=2)
+    outside = _to_segments(rel, e, pieces.length2[piece, near])[1].min(axis=-1)
     return np.where(most <= 0.0, most, outside)
 
 
