@@ -23,7 +23,7 @@ import copy
 import logging
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from pydantic import Field
@@ -47,14 +47,28 @@ class GeoPoint(Table):
     alt: float = Field(default=0.0, description="Altitude [m] of the plan's plane (used by the exports).")
 
 
+CENTRE_SNAP = 1e-8
+"""[deg] PROJ takes a projection centre's latitude or longitude below 1e-10 rad (5.7e-9 deg) for 0; the frame's
+projection is centred at the origin with every coordinate below this snapped to 0, and shifted by the (sub-mm)
+geodesic offset of the origin from that centre, so that the origin is (0, 0) and distances from it are true."""
+
+
+class _Projection(NamedTuple):
+    transformer: Any  # pyproj.Transformer, lon/lat -> aeqd metres at the snapped centre
+    offset: tuple[float, float]  # [m] the origin in those metres
+
+
 @lru_cache(maxsize=32)
-def _transformer(lat: float, lon: float) -> Any:
+def _projection(lat: float, lon: float) -> _Projection:
     try:
         import pyproj
     except ImportError as e:
         raise MissionError("mission.origin", [Problem("mission.origin", f"needs pyproj: {INSTALL_HINT}")]) from e
-    local = pyproj.CRS.from_proj4(f"+proj=aeqd +lat_0={lat!r} +lon_0={lon!r} +datum=WGS84 +units=m +no_defs")
-    return pyproj.Transformer.from_crs("EPSG:4326", local, always_xy=True)
+    c_lat, c_lon = (0.0 if abs(v) < CENTRE_SNAP else v for v in (lat, lon))
+    local = pyproj.CRS.from_proj4(f"+proj=aeqd +lat_0={c_lat!r} +lon_0={c_lon!r} +datum=WGS84 +units=m +no_defs")
+    azimuth, _, dist = pyproj.Geod(ellps="WGS84").inv(c_lon, c_lat, lon, lat)
+    offset = (dist * np.sin(np.radians(azimuth)), dist * np.cos(np.radians(azimuth)))
+    return _Projection(pyproj.Transformer.from_crs("EPSG:4326", local, always_xy=True), offset)
 
 
 @dataclass(frozen=True)
@@ -65,16 +79,15 @@ class LocalFrame:
 
     def to_local(self, lon: Any, lat: Any) -> tuple[np.ndarray, np.ndarray]:
         """Local x, y [m] of points at longitude ``lon`` and latitude ``lat`` [deg]."""
-        x, y = _transformer(self.origin.lat, self.origin.lon).transform(
-            np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
-        )
-        return np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        proj = _projection(self.origin.lat, self.origin.lon)
+        x, y = proj.transformer.transform(np.asarray(lon, dtype=float), np.asarray(lat, dtype=float))
+        return np.asarray(x, dtype=float) - proj.offset[0], np.asarray(y, dtype=float) - proj.offset[1]
 
     def to_geo(self, x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
         """Longitude and latitude [deg] of local points x, y [m]."""
-        lon, lat = _transformer(self.origin.lat, self.origin.lon).transform(
-            np.asarray(x, dtype=float), np.asarray(y, dtype=float), direction="INVERSE"
-        )
+        proj = _projection(self.origin.lat, self.origin.lon)
+        east, north = np.asarray(x, dtype=float) + proj.offset[0], np.asarray(y, dtype=float) + proj.offset[1]
+        lon, lat = proj.transformer.transform(east, north, direction="INVERSE")
         return np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pyproj
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import ntgdsl
@@ -50,6 +50,8 @@ activities = [{{ name = "a", target = "t" }}]
 
 @settings(max_examples=40, deadline=None)
 @given(st.floats(-80.0, 80.0), st.floats(-179.0, 179.0), st.integers(0, 2**31 - 1))
+@example(0.0, 5.6125772071126444e-09, 0)  # PROJ takes a centre coordinate below 1e-10 rad for 0 (0.62 mm off)
+@example(-1e-9, 1e-12, 1)
 def test_local_distances_are_geodesic_within_a_millimetre(lat: float, lon: float, seed: int) -> None:
     """Anywhere (but the poles), in a 10 km scene: distances between points in the local frame are the WGS 84
     geodesic ones within 1 mm, distances from the origin within 0.2 mm, and the frame goes there and back."""
