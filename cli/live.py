@@ -51,7 +51,7 @@ LiveOption = Annotated[
         rich_help_panel="Live view",
         help=f"Stream to a live view on PORT (default {DEFAULT_PORT}; 0 picks a free one): "
         f"{CONNECT} ws://127.0.0.1:PORT. "
-        "Waits for a viewer, then plays the log in real time. Needs the 'live' extra: pip install 'ntg[live]'.",
+        "Waits for a viewer, then plays the log in real time.",
     ),
 ]
 HostOption = Annotated[

@@ -10,7 +10,7 @@ them (:func:`~ntgdsl.io.mcap_.schemas.schema_data`), each message encoded by the
 layout of ``ntg layout`` works for both.
 
 A viewer receives only what is sent after it subscribed: :meth:`LiveServer.wait_for_viewer` holds a run until
-one has. ``foxglove-sdk`` (the ``live`` extra of ntg) is imported only when a server starts.
+one has. The server is ``foxglove-sdk``'s.
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import foxglove
 
 from ntgdsl.errors import LiveViewError, LogFileError, PortInUse
 
@@ -40,7 +42,6 @@ DEFAULT_PORT = 8765
 """The live view's default port, the Foxglove WebSocket convention."""
 SUBPROTOCOL = "foxglove.sdk.v1"
 """The WebSocket subprotocol the server speaks."""
-INSTALL_HINT = "pip install 'ntg[live]'"
 
 
 class LiveServer:
@@ -60,18 +61,13 @@ class LiveServer:
     Raises
     ------
     LiveViewError
-        ``foxglove-sdk`` is not installed (the message says how to install it), or the server cannot start.
+        The server cannot start.
     PortInUse
         Another program listens on ``port``.
     """
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, channels: Iterable[Channel] = ()) -> None:
-        try:
-            import foxglove
-        except ImportError as e:
-            raise LiveViewError(f"the live view needs foxglove-sdk, which is not installed; {INSTALL_HINT}") from e
         self.host = host
-        self._foxglove = foxglove
         self._context = foxglove.Context()  # its own: channels of this server reach no other sink
         self._subscribed = threading.Event()
         self._channels: dict[str, Any] = {}
@@ -83,7 +79,7 @@ class LiveServer:
                 host=host,
                 port=port,
                 context=self._context,
-                server_listener=_listener(foxglove, self._subscribed),
+                server_listener=_listener(self._subscribed),
             )
         # the SDK raises its FoxgloveError, a RuntimeError, when it cannot bind (port in use, bad host), and an
         # OverflowError for a port outside 0-65535
@@ -114,9 +110,8 @@ class LiveServer:
             return
         from ntgdsl.io.mcap_.schemas import schema_data
 
-        fg = self._foxglove
-        spec = fg.Schema(name=schema, encoding="jsonschema", data=schema_data(schema) if data is None else data)
-        self._channels[topic] = fg.Channel(topic, schema=spec, message_encoding="json", context=self._context)
+        spec = foxglove.Schema(name=schema, encoding="jsonschema", data=schema_data(schema) if data is None else data)
+        self._channels[topic] = foxglove.Channel(topic, schema=spec, message_encoding="json", context=self._context)
 
     def add_channels(self, channels: Iterable[Channel]) -> None:
         """Advertise every channel of a log (:func:`~ntgdsl.io.mcap_.messages.solve_channels`, ...)."""
@@ -174,7 +169,7 @@ class LiveServer:
         self.close()
 
 
-def _listener(foxglove: Any, subscribed: threading.Event) -> Any:
+def _listener(subscribed: threading.Event) -> Any:
     """The server's callbacks (a :class:`foxglove.ServerListener`, whose other callbacks do nothing): sets
     ``subscribed`` at the first subscription."""
 

@@ -194,10 +194,13 @@ def test_ros2_without_rosbags_names_the_extra(
 
 def test_a_geographic_log_puts_every_robot_on_the_map(geo_log: tuple[Solution, Path]) -> None:
     """One foxglove.LocationFix per robot and tick, at the state's position taken to lon/lat by the mission's
-    frame; the schema is the one the log declares."""
+    frame, in the robot's colour; the schema is the one the log declares."""
+    from ntgdsl.io.palette import robot_colors
+
     sol, log = geo_log
     read = read_mcap(log)
     frame = frame_of(sol)
+    colors = robot_colors([r.name for r in sol.mission.robots])
     for r, s in read.states().items():
         fixes = [m for _, m in read.messages_by_topic[f"/robots/{r}/location"]]
         assert len(fixes) == len(s["x"])
@@ -205,6 +208,8 @@ def test_a_geographic_log_puts_every_robot_on_the_map(geo_log: tuple[Solution, P
         assert np.allclose([f["longitude"] for f in fixes], lon, atol=1e-12, rtol=0)
         assert np.allclose([f["latitude"] for f in fixes], lat, atol=1e-12, rtol=0)
         assert all(f["altitude"] == sol.mission.mission.origin.alt for f in fixes)  # type: ignore[union-attr]
+        rgb = "#" + "".join(f"{round(fixes[0]['color'][c] * 255):02x}" for c in "rgb")
+        assert rgb == colors[r] and all(f["color"] == fixes[0]["color"] for f in fixes)
 
 
 def test_a_geographic_layout_has_the_map_panel(geo_log: tuple[Solution, Path], tmp_path: Path) -> None:

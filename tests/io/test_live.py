@@ -27,8 +27,7 @@ from ntg_cli.main import app
 from ntgdsl.io.live import SUBPROTOCOL
 
 needs_sdk = pytest.mark.skipif(
-    importlib.util.find_spec("foxglove") is None or importlib.util.find_spec("websockets") is None,
-    reason="a live server needs foxglove-sdk (the 'live' extra), our client websockets",
+    importlib.util.find_spec("websockets") is None, reason="the tests' client is websockets (the test extra)"
 )
 
 REPO = Path(__file__).resolve().parents[2]
@@ -238,16 +237,6 @@ def test_port_in_use_exits_2_naming_it(command: str, tmp_path: Path) -> None:
     assert f"--live {port + 1}" in res.stderr
     assert "Traceback" not in res.stderr
     assert not (tmp_path / "x.mcap").exists()
-
-
-def test_without_foxglove_sdk_names_the_extra(monkeypatch, tmp_path: Path) -> None:
-    """Without foxglove-sdk, --live exits 2 with the install command of the 'live' extra."""
-    monkeypatch.setitem(sys.modules, "foxglove", None)  # import foxglove now raises ImportError
-    for command in ("simulate", "solve"):
-        res = runner.invoke(app, [command, str(POPUP), "-o", str(tmp_path / "x.mcap"), "--live", "0"])
-        assert res.exit_code == 2, res.output
-        assert "pip install 'ntg[live]'" in res.stderr
-        assert res.exception is None or isinstance(res.exception, SystemExit)
 
 
 @pytest.mark.parametrize(

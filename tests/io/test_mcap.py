@@ -165,6 +165,52 @@ def test_foxglove_schemas_list_every_published_required_field() -> None:
         jsonschema.Draft202012Validator.check_schema(s)
 
 
+def _sdk_fields(message: Any) -> dict[str, Any]:
+    """A foxglove-sdk message decoded by protobuf's own classes and written by protobuf's JSON mapping (field names
+    as declared, every field without presence present)."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, json_format, message_factory
+
+    pool = descriptor_pool.DescriptorPool()
+    schema = type(message).get_schema()
+    for f in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+        pool.Add(f)
+    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+    return json_format.MessageToDict(
+        cls.FromString(message.encode()), preserving_proto_field_name=True, always_print_fields_with_no_presence=True
+    )
+
+
+def test_foxglove_schemas_have_the_fields_of_the_sdk_messages() -> None:
+    """Messages built with foxglove-sdk (every field set), decoded by protobuf: their fields are the stored schema's,
+    required but for the ones declared optional."""
+    import foxglove.messages as fm
+
+    from ntgdsl.io.foxglove_schemas import foxglove_schema
+
+    stamp = fm.Timestamp(sec=1, nsec=5)
+    fix = fm.LocationFix(
+        timestamp=stamp,
+        frame_id="r1",
+        latitude=47.4,
+        longitude=8.5,
+        position_covariance=[0.0] * 9,
+        heading=0.5,
+        velocity=fm.Vector3(x=1.0, y=0.0, z=0.0),
+        color=fm.Color(r=1.0, g=0.0, b=0.0, a=1.0),
+        metadata=[fm.KeyValuePair(key="k", value="v")],
+    )
+    log = fm.Log(timestamp=stamp, message="hello", name="ntg", file="x.py", line=3, level=fm.LogLevel.Info)
+    for message, optional in ((fix, {"heading", "velocity", "color"}), (log, set())):
+        fields = _sdk_fields(message)
+        s = foxglove_schema(type(message).get_schema().name)
+        assert set(s["properties"]) == set(fields), s["title"]
+        assert set(s["required"]) == set(fields) - optional, s["title"]
+        jsonschema.Draft202012Validator.check_schema(s)
+    assert _sdk_fields(fix)["metadata"] == [{"key": "k", "value": "v"}]
+    level = foxglove_schema("foxglove.Log")["properties"]["level"]["oneOf"]
+    assert {c["title"]: c["const"] for c in level}["INFO"] == 2  # the enum's names and numbers, as the SDK's
+
+
 def test_schemas_are_accepted_by_the_viewers_json_schema_reader(paper) -> None:
     """Every schema stored in a log passes the viewer's JSON Schema reader rules (else the topic cannot be shown)."""
     _, path = paper

@@ -24,10 +24,14 @@ def origin_of(mission: Any) -> GeoPoint | None:
 
 
 def location_messages(
-    ch: dict[str, int], mission: Any, ticks: np.ndarray, st: dict[str, dict[str, np.ndarray]]
+    ch: dict[str, int],
+    mission: Any,
+    ticks: np.ndarray,
+    st: dict[str, dict[str, np.ndarray]],
+    colors: dict[str, dict[str, float]],
 ) -> list[tuple[int, int, dict[str, Any]]]:
     """Each robot's ``/robots/<robot>/location`` (foxglove.LocationFix) at every tick it has a sample, for a
-    geographic mission (none for another)."""
+    geographic mission (none for another); ``colors`` (foxglove.Color by robot) is the fix's colour on the map."""
     origin = origin_of(mission)
     if origin is None:
         return []
@@ -48,6 +52,8 @@ def location_messages(
                 "altitude": float(origin.alt),
                 "position_covariance": [0.0] * 9,
                 "position_covariance_type": 0,
+                "color": colors[r],
+                "metadata": [],
             }
             out.append((ns, ch[topic], msg))
     return out

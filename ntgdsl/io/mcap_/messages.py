@@ -478,4 +478,4 @@ def tick_messages(
             markers.append(robot_marker(ns, r, (x, y), colors[r], sep, label, str(s["segment"][k]), speed))
         msgs.append((ns, ch["/tf"], {"transforms": transforms}))
         msgs.append((ns, ch["/scene/robots"], {"deletions": [], "entities": markers}))
-    return msgs + location_messages(ch, mission, ticks, st)
+    return msgs + location_messages(ch, mission, ticks, st, {r: _rgba(c) for r, c in colors.items()})
