@@ -7,6 +7,9 @@ One FeatureCollection, positions [lon, lat] on WGS 84 (to 1e-7 deg, about 1 cm),
 - per target, its region as a Polygon (``kind = "target"``, ``radius`` [m]; a disc as a 64-gon);
 - per keep-out zone, its area as a Polygon (``kind = "zone"``; a disc zone as a 64-gon).
 
+A path or an area that crosses the antimeridian is cut there (RFC 7946, 3.1.9: :mod:`~ntgdsl.io.export.antimeridian`):
+a MultiLineString whose ``times`` and ``speed`` are one list per part, a MultiPolygon.
+
 Properties carry ``stroke`` / ``fill`` colours (the simplestyle convention that web viewers such as geojson.io
 read), the robots' in their plot colours.
 """
@@ -21,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ntgdsl.io.atomic_file import atomic_file
+from ntgdsl.io.export.antimeridian import split_line, split_ring
 from ntgdsl.io.export.geo import MapPlan, outlines
 from ntgdsl.io.palette import robot_colors
 from ntgdsl.mission.geo import LocalFrame
@@ -31,9 +35,25 @@ COLORS = {"target": "#2ca02c", "zone": "#d62728"}
 """Map colours of targets and zones."""
 
 
-def _lonlat(frame: LocalFrame, xy: np.ndarray) -> list[list[float]]:
+def _lonlat(frame: LocalFrame, xy: np.ndarray) -> np.ndarray:
     lon, lat = frame.to_geo(xy[:, 0], xy[:, 1])
-    return np.round(np.column_stack([lon, lat]), DIGITS).tolist()
+    return np.column_stack([lon, lat])
+
+
+def _rounded(a: np.ndarray, digits: int = DIGITS) -> list:
+    return np.round(a, digits).tolist()
+
+
+def _path(name: str, lonlat: np.ndarray, t: np.ndarray, speed: np.ndarray, stroke: str) -> dict[str, Any]:
+    """A robot's path: a LineString, or a MultiLineString cut at the antimeridian (``times`` and ``speed`` then one
+    list per part)."""
+    props: dict[str, Any] = {"kind": "path", "robot": name, "stroke": stroke, "stroke-width": 3}
+    parts = split_line(lonlat, [t, speed])
+    if len(parts) == 1:
+        return _feature("LineString", _rounded(lonlat), {**props, "times": _rounded(t, 6), "speed": _rounded(speed, 4)})
+    props["times"] = [_rounded(v[0], 6) for _, v in parts]
+    props["speed"] = [_rounded(v[1], 4) for _, v in parts]
+    return _feature("MultiLineString", [_rounded(c) for c, _ in parts], props)
 
 
 def plan_features(plan: MapPlan) -> dict[str, Any]:
@@ -48,19 +68,21 @@ def plan_features(plan: MapPlan) -> dict[str, Any]:
     colors = robot_colors([p.name for p in plan.paths])
     features: list[dict[str, Any]] = []
     for p in plan.paths:
-        coords = _lonlat(frame, np.column_stack([p.x, p.y]))
-        props = {"kind": "path", "robot": p.name, "stroke": colors[p.name], "stroke-width": 3}
-        speed = np.round(np.hypot(p.vx, p.vy), 4).tolist()
-        features.append(_feature("LineString", coords, {**props, "times": np.round(p.t, 6).tolist(), "speed": speed}))
+        lonlat = _lonlat(frame, np.column_stack([p.x, p.y]))
+        features.append(_path(p.name, lonlat, np.asarray(p.t), np.hypot(p.vx, p.vy), colors[p.name]))
         features.append(
-            _feature("Point", coords[0], {"kind": "start", "robot": p.name, "marker-color": colors[p.name]})
+            _feature("Point", _rounded(lonlat[0]), {"kind": "start", "robot": p.name, "marker-color": colors[p.name]})
         )
     for kind, name, verts in outlines(plan.mission):
-        ring = _lonlat(frame, verts)
+        rings = split_ring(_lonlat(frame, verts))
         area: dict[str, Any] = {"kind": kind, "name": name, "stroke": COLORS[kind], "fill": COLORS[kind]}
         if kind == "target":
             area["radius"] = plan.mission.target(name).radius
-        features.append(_feature("Polygon", [ring + ring[:1]], {**area, "fill-opacity": 0.25}))
+        area["fill-opacity"] = 0.25
+        if len(rings) == 1:
+            features.append(_feature("Polygon", [_rounded(rings[0])], area))
+        else:
+            features.append(_feature("MultiPolygon", [[_rounded(r)] for r in rings], area))
     origin = plan.mission.mission.origin
     assert origin is not None  # geographic
     return {
