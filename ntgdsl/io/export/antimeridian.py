@@ -54,13 +54,14 @@ def split_line(lonlat: np.ndarray, values: list[np.ndarray]) -> list[tuple[np.nd
 
 
 def split_ring(ring: np.ndarray) -> list[np.ndarray]:
-    """An area's exterior ring of (K, 2) [lon, lat] points [deg] (open, counter-clockwise) as the closed exterior
-    rings of its parts on either side of +-180, counter-clockwise (the ring itself, closed, when it does not
-    cross)."""
+    """An area's exterior ring of (K, 2) [lon, lat] points [deg] (open, either orientation) as the closed,
+    counter-clockwise exterior rings of its parts on either side of +-180 (the ring itself, closed and
+    counter-clockwise, when it does not cross)."""
     lon = np.unwrap(ring[:, 0], period=360.0)
     band = _bands(lon)
     if np.all(band == band[0]):
-        return [np.concatenate([ring, ring[:1]])]
+        ccw = ring if shapely.LinearRing(ring).is_ccw else ring[::-1]
+        return [np.concatenate([ccw, ccw[:1]])]
     area = orient(shapely.Polygon(np.column_stack([lon, ring[:, 1]])), 1.0)
     out = []
     for k in range(int(band.min()), int(band.max()) + 1):
