@@ -15,11 +15,13 @@ from __future__ import annotations
 import logging
 
 import numpy as np
+import shapely
 
-from ntgdsl.mission import Mission
+from ntgdsl.mission import Mission, PolygonZone
 from ntgdsl.temporal.network import Edge, negative_cycle, shortest_paths
 from ntgdsl.transcription.discretization import Discretization
 from ntgdsl.transcription.dynamics import MODELS
+from ntgdsl.transcription.guess_routes import crosses, visible_route
 
 log = logging.getLogger(__name__)
 
@@ -112,6 +114,7 @@ def zone_paths(tr: Discretization) -> dict[int, list[np.ndarray]]:
                 # leave the start as the model must (a unicycle along its heading), then go straight
                 lead = MODELS[robot.dynamics].departure(robot, entry) if k == 0 else []
                 out[g] = [here] + lead[:-1] + detour(lead[-1], entry, zones) if lead else detour(here, entry, zones)
+                out[g] = _past_polygons(m, robot.safety_radius, out[g], len(lead[:-1]) + 1 if lead else 0)
                 ends[g] = (lead[-1] if lead else here, entry, [here] + lead[:-1] if lead else [])
                 here = exit_
     for f in m.formations:
@@ -326,6 +329,20 @@ def _with_offset(
     i = int(np.clip(np.searchsorted(s, frac, side="right"), 1, len(P) - 1))  # P[:i] come before it
     head, tail = list(P[:i]), list(P[i:])
     return head[:-1] + detour(head[-1], via, zones)[:-1] + detour(via, tail[0], zones) + tail[1:]
+
+
+def _past_polygons(m: Mission, safety_radius: float, path: list[np.ndarray], head: int) -> list[np.ndarray]:
+    """``path`` (its first ``head`` points a departure to keep), or, where it cuts a polygon zone, the shortest route
+    past every zone from its last kept point (:func:`~ntgdsl.transcription.guess_routes.visible_route`)."""
+    polygons = [shapely.Polygon(z.vertices) for z in m.zones if isinstance(z, PolygonZone)]
+    if not crosses(path, polygons, safety_radius):
+        return path
+    areas = [
+        shapely.Polygon(z.vertices) if isinstance(z, PolygonZone) else shapely.Point(z.disc()[0]).buffer(z.disc()[1], 4)
+        for z in m.zones
+    ]
+    route = visible_route(path[head], path[-1], areas, safety_radius + 0.02 * m.length_scale)
+    return path if route is None else path[:head] + route
 
 
 def _zones(m: Mission, safety_radius: float) -> list[tuple[np.ndarray, float]]:

@@ -101,7 +101,8 @@ def test_export_round_trip_equals_the_state_messages(logged, tmp_path: Path, fmt
 @pytest.mark.slow
 def test_export_at_another_rate(logged) -> None:
     """--rate 5 on a 10-Hz log hits only logged ticks, so every value is a message's; at 25 Hz the logged ticks
-    still equal their messages and the positions between them stay within 0.2 m of the plan."""
+    still equal their messages and between them positions and velocities are the plan's (its own sampler's, to
+    1e-6; interpolating between ticks was 0.14 m off next to a segment boundary, where the velocity jumps)."""
     sol, path = logged
     log = read_mcap(path)
     states = _states(path)
@@ -119,7 +120,9 @@ def test_export_at_another_rate(logged) -> None:
             assert (r["x"], r["y"], r["vx"], r["vy"]) == (m["x"], m["y"], m["vx"], m["vy"])
         j = int(np.searchsorted(times, r["t"]))
         s = exact[r["robot"]]
-        assert math.hypot(s["x"][j] - r["x"], s["y"][j] - r["y"]) < 0.2
+        assert math.hypot(s["x"][j] - r["x"], s["y"][j] - r["y"]) < 1e-6
+        if m is None and s["segment"][j] == r["segment"]:  # not on a boundary, where the two sides differ
+            assert math.hypot(s["vx"][j] - r["vx"], s["vy"][j] - r["vy"]) < 1e-6
     assert on_ticks == 4 * len([t for t in times if abs(t * 5 - round(t * 5)) < 1e-9 or t == times[-1]])  # + horizon
     uni = [r for r in fast if r["robot"] == "uav3" and r["kind"] != "done"]
     for r in uni[::10]:  # the unicycle's heading is its velocity's direction while it moves

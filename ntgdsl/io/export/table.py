@@ -11,10 +11,12 @@ for robots that have one (unicycles; empty / null for the others); ``segment`` (
 Sample times: by default the log's own state ticks, where every value is the state message's
 (so an export equals the log). With a rate, ticks k / rate from 0 to the horizon plus the
 horizon, the same ticks ``ntg solve --rate`` would log: a time the log has gets its message's
-values; between two logged ticks, positions follow the cubic Hermite curve through both ticks'
-positions and velocities (exact for the single integrator's pieces up to cubic, close for the
-others at the usual 10 Hz), velocities and heading are interpolated linearly, and segment,
-kind and activity come from the plan's segment times.
+values; between two logged ticks, positions and velocities (and a unicycle's heading, the
+velocity's direction) are the planned B-splines' own, evaluated from the log's ``plan_pieces.json``
+(:func:`~ntgdsl.io.logged_plan.plan_from_log`, as ``ntg verify`` reads them), and segment, kind and
+activity come from the plan's segment times. A log without the pieces (``ntg simulate``'s) is
+interpolated between its ticks instead: positions on the cubic Hermite curve through both ticks'
+positions and velocities, velocities and heading linearly.
 
 Formats (:data:`FORMATS`): ``csv`` (a header, floats in full precision), ``json`` (an array of
 row objects) and ``parquet`` (through pyarrow, only if it is installed). Files are written
@@ -34,9 +36,11 @@ from typing import Any
 
 import numpy as np
 
-from ntgdsl.errors import ExportError, MissionError
+from ntgdsl.errors import ExportError, LogFileError, MissionError
 from ntgdsl.io.atomic_file import atomic_file
+from ntgdsl.io.logged_plan import plan_from_log
 from ntgdsl.io.mcap_ import McapLog
+from ntgdsl.verify.trajectory import Trajectory, trajectories
 
 COLUMNS: tuple[str, ...] = ("t", "robot", "x", "y", "vx", "vy", "heading", "segment", "kind", "activity")
 """Columns of an export, in order."""
@@ -124,7 +128,35 @@ def sample_log(log: McapLog, rate: float | None = None) -> TrajectoryTable:
             raise ExportError(f"{log.path}: robot {r} has no state messages (/robots/{r}/state)")
         heading = headings.get(r) if dynamics.get(r) == "unicycle" else None
         per[r] = _robot_samples(states[r], rp["segments"], times, heading)
+    if rate is not None:
+        for r, traj in _planned(log).items():
+            _exact_motion(per[r], states[r]["t"], traj, times)
     return TrajectoryTable(_time_major(per, robots, times), robots, len(times))
+
+
+def _planned(log: McapLog) -> dict[str, Trajectory]:
+    """Every robot's planned trajectory from the log's plan pieces; none for a log without them."""
+    try:
+        return {t.robot: t for t in trajectories(plan_from_log(log.path))}
+    except (LogFileError, MissionError):
+        return {}
+
+
+def _exact_motion(out: dict[str, Any], ticks: np.ndarray, traj: Trajectory, times: np.ndarray) -> None:
+    """Replace, between the logged ``ticks`` [s], the interpolated x, y, vx, vy (and heading, if any) of ``out`` by
+    the planned trajectory's at ``times`` [s]; at a tick the logged values stay (they are the plan's there)."""
+    between = _Brackets.of(ticks, times).exact < 0
+    if not between.any():
+        return
+    p, v = traj.position(times[between]), traj.velocity(times[between])
+    for key, col in (("x", p[:, 0]), ("y", p[:, 1]), ("vx", v[:, 0]), ("vy", v[:, 1])):
+        out[key] = np.array(out[key], dtype=float)
+        out[key][between] = col
+    if out["heading"] and out["heading"][0] is not None:  # a robot with a heading
+        moving = np.hypot(v[:, 0], v[:, 1]) > 1e-9
+        for k, i in enumerate(np.flatnonzero(between)):
+            if moving[k]:
+                out["heading"][i] = float(math.atan2(v[k, 1], v[k, 0]))
 
 
 def _sample_times(
