@@ -73,6 +73,10 @@ class Zone(Table):
         """A disc (centre [m], radius [m]) that holds the zone: the zone itself."""
         return (float(self.center[0]), float(self.center[1])), float(self.radius)
 
+    def shape(self) -> shapely.Polygon:
+        """The zone as a shapely area [m]: its disc as a 16-gon inscribed in it."""
+        return shapely.Point(self.center).buffer(self.radius, quad_segs=4)
+
     def label_at(self) -> tuple[float, float]:
         """Where the zone's name is drawn [m]: its centre."""
         return float(self.center[0]), float(self.center[1])
@@ -115,10 +119,14 @@ class PolygonZone(Table):
     def segment_clearance(self, a: np.ndarray, b: np.ndarray) -> float:
         """The least clearance [m] of the segment from a to b [m] (negative: it passes inside; then the least of
         33 points along it, not necessarily the exact depth)."""
-        gap = float(shapely.distance(shapely.LineString([a, b]), shapely.Polygon(self.vertices)))
+        gap = float(shapely.distance(shapely.LineString([a, b]), self.shape()))
         if gap > 0.0:
             return gap
         return min(0.0, float(self.clearance(a + np.linspace(0.0, 1.0, 33)[:, None] * (b - a)).min()))
+
+    def shape(self) -> shapely.Polygon:
+        """The zone as a shapely polygon [m]."""
+        return shapely.Polygon(self.vertices)
 
     def disc(self) -> tuple[tuple[float, float], float]:
         """A disc (centre [m], radius [m]) that holds the polygon."""

@@ -15,7 +15,6 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-import shapely
 
 from ntgdsl.mission import Mission, PolygonZone
 from ntgdsl.temporal.network import Edge, negative_cycle, shortest_paths
@@ -24,6 +23,10 @@ from ntgdsl.transcription.dynamics import MODELS
 from ntgdsl.transcription.guess_routes import crosses, visible_route
 
 log = logging.getLogger(__name__)
+
+GUESS_MARGIN = 0.02
+"""How far the guess keeps off keep-out zones beyond a robot's safety radius, per metre of the mission's length
+scale (2 m for 100 m legs)."""
 
 
 def _places(tr: Discretization) -> dict[int, tuple[np.ndarray, np.ndarray]]:
@@ -334,21 +337,17 @@ def _with_offset(
 def _past_polygons(m: Mission, safety_radius: float, path: list[np.ndarray], head: int) -> list[np.ndarray]:
     """``path`` (its first ``head`` points a departure to keep), or, where it cuts a polygon zone, the shortest route
     past every zone from its last kept point (:func:`~ntgdsl.transcription.guess_routes.visible_route`)."""
-    polygons = [shapely.Polygon(z.vertices) for z in m.zones if isinstance(z, PolygonZone)]
-    if not crosses(path, polygons, safety_radius):
+    if not crosses(path, [z.shape() for z in m.zones if isinstance(z, PolygonZone)], safety_radius):
         return path
-    areas = [
-        shapely.Polygon(z.vertices) if isinstance(z, PolygonZone) else shapely.Point(z.disc()[0]).buffer(z.disc()[1], 4)
-        for z in m.zones
-    ]
-    route = visible_route(path[head], path[-1], areas, safety_radius + 0.02 * m.length_scale)
+    areas = [z.shape() for z in m.zones]
+    route = visible_route(path[head], path[-1], areas, safety_radius + GUESS_MARGIN * m.length_scale)
     return path if route is None else path[:head] + route
 
 
 def _zones(m: Mission, safety_radius: float) -> list[tuple[np.ndarray, float]]:
     """Keep-out circles (centre, radius) the initial guess stays out of: each zone's disc (a polygon's holds it),
     safety radius and 2 m (for 100 m legs: it scales with the mission's length)."""
-    margin = 0.02 * m.length_scale  # 2 m for 100 m legs
+    margin = GUESS_MARGIN * m.length_scale
     discs = [z.disc() for z in m.zones]
     return [(np.asarray(c, dtype=float), r + safety_radius + margin) for c, r in discs]
 
